@@ -1,0 +1,80 @@
+"""The ``jumpopt`` command: a thin layer over the Python API.
+
+Exit codes: 0 success; 1 the planner ran but failed (e.g. the solver did not converge);
+2 bad input (a malformed or impossible problem, a missing file), with one message naming the cause.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from . import __version__
+from .errors import JumpoptError
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def _solve(args: argparse.Namespace) -> int:
+    from .planners import solve
+
+    result = solve(Path(args.problem))
+    result.write(args.out)
+    metrics = result.metrics
+    print(f"{result.method}: {result.status}; take-off {metrics.takeoff_time:.6f} s, "
+          f"peak torque [N·m] " + ", ".join(f"{k} {v:+.4f}" for k, v in
+                                           metrics.peak_torque.to_dict().items())
+          + f"; written to {args.out}")
+    if not result.success:
+        print(f"jumpopt: {result.message}", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from .reproduce import reproduce, write_reproduction
+
+    reproduction = reproduce()
+    folder = write_reproduction(reproduction, args.out)
+    print(f"Tables II-IV reproduced in {folder}: paper sampling within "
+          f"{100 * reproduction.max_error('table3', 'paper'):.2f} % (Table III) and "
+          f"{100 * reproduction.max_error('table4', 'paper'):.2f} % (Table IV); see report.md")
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="jumpopt", description="Plan the squat jump of a 3-DOF leg on an inclined plane.")
+    parser.add_argument("--version", action="version", version=f"jumpopt {__version__}")
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    solve = commands.add_parser("solve", help="plan one problem file and write its result folder")
+    solve.add_argument("problem", help="problem YAML file")
+    solve.add_argument("--out", required=True, help="result folder to write")
+    solve.set_defaults(run=_solve)
+
+    reproduce = commands.add_parser("reproduce", help="reproduce the paper's Tables II-IV")
+    reproduce.add_argument("--out", default="results/paper_reproduction",
+                           help="folder for table2.csv, table3.csv, table4.csv and report.md")
+    reproduce.set_defaults(run=_reproduce)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``jumpopt`` console script; returns the exit code."""
+    args = build_parser().parse_args(argv)
+    run: Callable[[argparse.Namespace], int] = args.run
+    try:
+        return run(args)
+    except JumpoptError as exc:
+        print(f"jumpopt: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as exc:
+        print(f"jumpopt: error: {exc.filename or ''}: {exc.strerror}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

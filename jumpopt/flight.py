@@ -1,0 +1,135 @@
+"""The paper's flight-phase and landing estimate (Miyadaira et al. 2018, eqs. 26–39).
+
+After take-off the body rotates about its CoM at ω = L(t_to)/I'(t_to) (eq. 29) while the CoM flies
+ballistically; the ankle is carried rigidly at the distance l_CoM_Tob from the CoM (eq. 26) at the
+angle γ(t) = γ(t_to) + ω·t from the vertical (eqs. 27–28). The fall time solves eq. 33, the ankle's
+landing position follows from eqs. 37–38, and the ankle angle is corrected by the body's rotation
+(eq. 39) so that the sole lands flat.
+
+Two misprints of the paper are corrected here (MODEL.md §2): eq. 36 lacks the t of the velocity
+term, and the ground-height term of eq. 33 is **+tan φ**·(…) for θ1 = −φ − π/2. A horizontal
+take-off velocity v_y (zero in the paper) is carried along consistently: y_CoM(t) = y_CoM(t_to) +
+v_y·t; with v_y = 0 every formula is the paper's.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .errors import PostureError
+from .robot import LegModel
+
+
+@dataclass(frozen=True)
+class Landing:
+    """The paper's landing estimate. Positions in S0 of the take-off foot [m], times [s], angles [rad].
+
+    * ``ankle_y``: ankle's horizontal position at touchdown, y_Tob(t_at) of Table II (eq. 37);
+    * ``flight_time`` = ``rise_time`` + ``fall_time`` (eqs. 30, 33, 34);
+    * ``rotation``: β(t_flight) = ω·t_flight, the body's rotation in the air (eq. 28);
+    * ``ankle_correction``: the change of θ3 that lands the sole flat, −β (eq. 39);
+    * ``corrected_ankle_angle``: θ3(t_at) = θ3(t_to) − β (eq. 39);
+    * ``toe_y``, ``heel_y``: the landed foot's extent; ``cog_y`` the CoG's projection at touchdown;
+      ``stable``: the CoG lies between heel and toe; ``stability_margin``: its distance to the nearer;
+    * ``com_ankle_distance`` l_CoM_Tob (eq. 26), ``gamma_takeoff`` γ(t_to) (eq. 27),
+      ``angular_velocity`` ω (eq. 29), ``inertia_takeoff`` I'(t_to).
+    """
+
+    ankle_y: float
+    ankle_x: float
+    flight_time: float
+    rise_time: float
+    fall_time: float
+    rotation: float
+    ankle_correction: float
+    corrected_ankle_angle: float
+    toe_y: float
+    heel_y: float
+    cog_y: float
+    stable: bool
+    stability_margin: float
+    com_ankle_distance: float
+    gamma_takeoff: float
+    angular_velocity: float
+    inertia_takeoff: float
+
+    def to_dict(self) -> dict[str, float | bool]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, float | bool]) -> Landing:
+        return cls(**{name: data[name] for name in cls.__dataclass_fields__})
+
+
+def _fall_time(residual, upper: float) -> float:
+    """The smallest positive root of ``residual`` (positive at 0+, decreasing), by bisection."""
+    low, high = 0.0, upper
+    while residual(high) > 0.0:
+        high *= 2.0
+        if high > 1e3:
+            raise PostureError("the flight estimate finds no landing: the foot never returns to "
+                               "the plane (eq. 33 has no root)")
+    for _ in range(200):
+        mid = 0.5 * (low + high)
+        if residual(mid) > 0.0:
+            low = mid
+        else:
+            high = mid
+        if high - low <= 1e-15 * max(high, 1e-3):
+            break
+    return 0.5 * (low + high)
+
+
+def paper_landing_estimate(model: LegModel, phi: float, q: np.ndarray, qd: np.ndarray,
+                           com_velocity: np.ndarray) -> Landing:
+    """Estimate flight and landing from the take-off state (eqs. 26–39).
+
+    ``q``, ``qd`` (3,): joint angles [rad] and rates [rad/s] at take-off; ``com_velocity`` (2,):
+    the CoM velocity (vertical v_to, horizontal v_y) at take-off [m/s].
+    """
+    g = model.gravity
+    com = np.asarray(model.com(q, phi)).ravel()
+    ankle = np.asarray(model.joint_positions(q, phi))[:, 2]
+    momentum = float(model.momentum(q, qd, phi))
+    inertia = float(model.inertia_com(q, phi))
+    v_up, v_side = float(com_velocity[0]), float(com_velocity[1])
+    if not v_up > 0.0:
+        raise PostureError(f"the take-off CoM velocity is not upward ({v_up:.6g} m/s): no flight")
+
+    dy, dx = com[1] - ankle[1], com[0] - ankle[0]
+    distance = math.hypot(dx, dy)                              # eq. 26
+    gamma_to = math.atan2(dy, dx)                              # eq. 27
+    omega = momentum / inertia                                 # eq. 29
+    rise = v_up / g                                            # eq. 30
+    gamma_rise = gamma_to + omega * rise
+    apex = v_up**2 / (2 * g) + distance * (math.cos(gamma_to) - math.cos(gamma_rise))  # eq. 31
+    slope = math.tan(phi)
+
+    def residual(fall: float) -> float:   # eq. 33 (with +tan φ): ankle height − ground height
+        gamma = gamma_rise + omega * fall
+        ankle_height = (apex + distance * (math.cos(gamma_rise) - math.cos(gamma))
+                        - 0.5 * g * fall**2)
+        ankle_shift = distance * (math.sin(gamma_to) - math.sin(gamma)) + v_side * (rise + fall)
+        return ankle_height - slope * ankle_shift
+
+    fall = _fall_time(residual, upper=max(rise, 1e-3))
+    flight = rise + fall                                       # eq. 34
+    beta = omega * flight                                      # eq. 28
+    com_y = com[1] + v_side * flight                           # eq. 35
+    com_x = com[0] + v_up * flight - 0.5 * g * flight**2       # eq. 36 (with its t restored)
+    ankle_y = com_y - distance * math.sin(gamma_to + beta)     # eq. 37
+    ankle_x = com_x - distance * math.cos(gamma_to + beta)     # eq. 38
+    rest_ankle = np.asarray(model.joint_positions(np.zeros(3), phi))[:, 2]
+    toe_y = ankle_y - rest_ankle[1]              # toe ahead of the ankle by l1·cosφ + l2·sinφ
+    heel_y = toe_y - abs(math.cos(phi)) * model.foot_length
+    margin = min(toe_y - com_y, com_y - heel_y)
+    return Landing(
+        ankle_y=ankle_y, ankle_x=ankle_x, flight_time=flight, rise_time=rise, fall_time=fall,
+        rotation=beta, ankle_correction=-beta, corrected_ankle_angle=float(q[0]) - beta,
+        toe_y=toe_y, heel_y=heel_y, cog_y=com_y, stable=bool(margin >= 0.0),
+        stability_margin=margin, com_ankle_distance=distance, gamma_takeoff=gamma_to,
+        angular_velocity=omega, inertia_takeoff=inertia,
+    )

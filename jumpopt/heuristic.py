@@ -1,0 +1,257 @@
+"""The paper's heuristic push-off planner (Miyadaira et al. 2018, §III; MODEL.md §2).
+
+1. Postures (eqs. 8–9): θ4 = −θ5 always; the ankle angle θ3 puts the CoM at the requested
+   horizontal position y_CoM, at the initial hip angle θ5(t0) and at the take-off hip angle.
+2. CoM law (eqs. 10–11): ẍ_CoM(t) = a1·t³ + b1·t² from rest, with ẍ(t_to) = −g, ẋ(t_to) = v_to and
+   x(t_to) − x(0) = Δx.
+3. Inverse kinematics along the push-off: (θ3, θ5) from (x_CoM(t), y_CoM) with θ4 = −θ5; exact
+   joint rates and accelerations through the CoM Jacobian, or the paper's backward differences.
+4. Torques, momentum, ZMP and ground reaction by the shared metric code; the landing estimate by
+   :mod:`jumpopt.flight`.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .errors import PostureError
+from .flight import paper_landing_estimate
+from .metrics import PAPER_MARGIN_FRACTION, evaluate_samples, summarize
+from .problem import JumpProblem
+from .result import PlanResult
+from .robot import LegModel, leg_model
+
+#: q = S·r maps the reduced coordinates r = (θ3, θ5) to (θ3, θ4, θ5) with θ4 = −θ5.
+_REDUCED_TO_JOINTS = np.array([[1.0, 0.0], [0.0, -1.0], [0.0, 1.0]])
+_IK_TOLERANCE = 1e-13      # m, CoM position residual
+_IK_MAX_ITERATIONS = 50
+
+
+@dataclass(frozen=True)
+class ComLaw:
+    """The closed form of eqs. 10–11: ẍ(t) = a1·t³ + b1·t² on [0, T], T = t_to.
+
+    With ẍ(T) = −g, ẋ(T) = v and x(T) − x(0) = Δx, the definite integrals give
+    0.05·g·T² + 0.4·v·T = Δx, a1·T³ = −12·v/T − 4·g and b1·T² = 3·g + 12·v/T.
+    """
+
+    a1: float
+    b1: float
+    takeoff_time: float
+    start_height: float
+
+    @classmethod
+    def solve(cls, rise: float, velocity: float, gravity: float, start_height: float) -> ComLaw:
+        if not rise > 0.0:
+            raise PostureError(
+                f"the take-off posture's CoM is not above the initial one (Δx = {rise:.6g} m): "
+                "final_hip_angle must extend the leg")
+        a, b = 0.05 * gravity, 0.4 * velocity
+        T = 2.0 * rise / (b + math.sqrt(b * b + 4.0 * a * rise))   # stable root of aT² + bT − Δx
+        a1 = (-12.0 * velocity / T - 4.0 * gravity) / T**3
+        b1 = (3.0 * gravity + 12.0 * velocity / T) / T**2
+        return cls(a1=a1, b1=b1, takeoff_time=T, start_height=start_height)
+
+    def acceleration(self, t: np.ndarray) -> np.ndarray:
+        return self.a1 * t**3 + self.b1 * t**2
+
+    def velocity(self, t: np.ndarray) -> np.ndarray:
+        return self.a1 * t**4 / 4.0 + self.b1 * t**3 / 3.0
+
+    def height(self, t: np.ndarray) -> np.ndarray:
+        return self.start_height + self.a1 * t**5 / 20.0 + self.b1 * t**4 / 12.0
+
+
+class _ReducedKinematics:
+    """CasADi functions of the reduced coordinates r = (θ3, θ5), built once per model."""
+
+    def __init__(self, model: LegModel):
+        r, phi = ca.SX.sym("r", 2), ca.SX.sym("phi")
+        target, com_velocity, com_acceleration = (ca.SX.sym(name, 2) for name in
+                                                   ("target", "com_velocity", "com_acceleration"))
+        S = ca.DM(_REDUCED_TO_JOINTS)
+        q = ca.mtimes(S, r)
+        jac = ca.mtimes(model.com_jacobian(q, phi), S)
+        rd = ca.solve(jac, com_velocity)
+        bias = model.com_acceleration(q, ca.mtimes(S, rd), ca.SX.zeros(3), phi)   # J̇·q̇
+        self.newton = ca.Function("ik_newton", [r, target, phi], [model.com(q, phi) - target, jac])
+        self.rates = ca.Function("ik_rates", [r, com_velocity, com_acceleration, phi],
+                                 [rd, ca.solve(jac, com_acceleration - bias)])
+        self._maps: dict[tuple[str, int], ca.Function] = {}
+
+    def mapped(self, name: str, count: int) -> ca.Function:
+        key = (name, count)
+        if key not in self._maps:
+            self._maps[key] = getattr(self, name).map(count)
+        return self._maps[key]
+
+
+@functools.lru_cache(maxsize=8)
+def _reduced(model: LegModel) -> _ReducedKinematics:
+    return _ReducedKinematics(model)
+
+
+def ankle_angle_for_com_y(model: LegModel, phi: float, hip: float, com_y: float) -> float:
+    """θ3 that puts the CoM at horizontal position ``com_y`` with θ5 = ``hip``, θ4 = −hip (eq. 8).
+
+    The links above the ankle turn rigidly with θ3, so their CoM offset from the ankle is a fixed
+    vector rotated by θ3; of the two solutions the one with the CoM above the ankle is returned.
+    """
+    base = np.array([0.0, -hip, hip])
+    total = model.total_mass
+    foot_mass = model.spec.foot.sole.mass + model.spec.foot.upright.mass
+    link_coms = np.asarray(model.link_coms(base, phi))
+    foot_com = (link_coms[:, :2] @ np.array([model.spec.foot.sole.mass,
+                                             model.spec.foot.upright.mass])) / foot_mass
+    ankle = np.asarray(model.joint_positions(base, phi))[:, 2]
+    upper_mass = total - foot_mass
+    upper_com = (total * np.asarray(model.com(base, phi)).ravel() - foot_mass * foot_com) / upper_mass
+    offset = upper_com - ankle
+    radius, angle = math.hypot(*offset), math.atan2(offset[1], offset[0])
+    needed = (total * com_y - foot_mass * foot_com[1]) / upper_mass - ankle[1]
+    reach = needed / radius
+    if abs(reach) > 1.0:
+        low = (foot_mass * foot_com[1] + upper_mass * (ankle[1] - radius)) / total
+        high = (foot_mass * foot_com[1] + upper_mass * (ankle[1] + radius)) / total
+        raise PostureError(
+            f"com_y = {com_y:.6g} m cannot be reached with the hip at {hip:.6g} rad: the CoM's "
+            f"horizontal reach is [{low:.6g}, {high:.6g}] m")
+    return math.asin(reach) - angle
+
+
+def solve_inverse_kinematics(model: LegModel, phi: float, heights: np.ndarray, com_y: float,
+                             start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """Reduced coordinates r = (θ3, θ5), shape (n, 2), putting the CoM at (heights[i], com_y).
+
+    Vectorized Newton iteration from a guess interpolated between the ``start`` and ``end``
+    postures (r at the first and the last height). Raises :class:`PostureError` where it fails.
+    """
+    count = heights.shape[0]
+    span = heights[-1] - heights[0]
+    fraction = (heights - heights[0]) / span if span != 0 else np.zeros(count)
+    r = start[None, :] + fraction[:, None] * (end - start)[None, :]
+    targets = np.vstack([heights, np.full(count, com_y)])
+    newton = _reduced(model).mapped("newton", count)
+    for _ in range(_IK_MAX_ITERATIONS):
+        residual, jac = newton(r.T, targets, phi)
+        residual = np.asarray(residual).T                     # (n, 2)
+        jac = np.asarray(jac).reshape(2, count, 2).transpose(1, 0, 2)   # (n, 2, 2)
+        if np.max(np.abs(residual)) <= _IK_TOLERANCE:
+            return r
+        try:
+            r = r - np.linalg.solve(jac, residual[:, :, None])[:, :, 0]
+        except np.linalg.LinAlgError:
+            break
+        if not np.all(np.isfinite(r)):
+            break
+    worst = int(np.argmax(np.abs(np.asarray(residual)).max(axis=1)))
+    raise PostureError(f"the CoM path cannot be followed: inverse kinematics fails at sample "
+                       f"{worst} (CoM height {heights[worst]:.6g} m, y = {com_y:.6g} m)")
+
+
+def _joint_rates(model: LegModel, phi: float, r: np.ndarray, law: ComLaw, t: np.ndarray,
+                 com_y_velocity: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Exact (q̇, q̈) along the plan: ṙ = J_r⁻¹·ċ, r̈ = J_r⁻¹·(c̈ − J̇·q̇) with c = (x(t), y_CoM)."""
+    count = t.shape[0]
+    velocity = np.vstack([law.velocity(t), np.full(count, com_y_velocity)])
+    acceleration = np.vstack([law.acceleration(t), np.zeros(count)])
+    rd, rdd = _reduced(model).mapped("rates", count)(r.T, velocity, acceleration, phi)
+    S = _REDUCED_TO_JOINTS
+    return np.asarray(rd).T @ S.T, np.asarray(rdd).T @ S.T
+
+
+def backward_differences(values: np.ndarray, step: float) -> np.ndarray:
+    """The paper's sampled derivative: (v_k − v_{k−1})/step, with 0 at the first sample."""
+    out = np.zeros_like(values)
+    out[1:] = np.diff(values, axis=0) / step
+    return out
+
+
+@dataclass(frozen=True)
+class HeuristicPlan:
+    """The heuristic's continuous plan: the CoM law and the postures it joins, on tilt ``phi``.
+
+    :meth:`states` gives the exact joint motion at any instants of [0, t_to].
+    """
+
+    model: LegModel
+    phi: float
+    com_y: float
+    law: ComLaw
+    start: np.ndarray      # r = (θ3, θ5) at t0
+    end: np.ndarray        # r at t_to
+
+    @classmethod
+    def build(cls, problem: JumpProblem) -> HeuristicPlan:
+        model = leg_model(problem.robot)
+        phi, com_y = problem.tilt, problem.target_com_y
+        postures = [np.array([ankle_angle_for_com_y(model, phi, hip, com_y), hip])
+                    for hip in (problem.initial_hip_angle, problem.final_hip_angle)]
+        heights = [float(model.com(_REDUCED_TO_JOINTS @ r, phi)[0]) for r in postures]
+        law = ComLaw.solve(heights[1] - heights[0], problem.takeoff_velocity, model.gravity,
+                           heights[0])
+        return cls(model=model, phi=phi, com_y=com_y, law=law, start=postures[0],
+                   end=postures[1])
+
+    @property
+    def takeoff_time(self) -> float:
+        return self.law.takeoff_time
+
+    def joint_angles(self, t: np.ndarray) -> np.ndarray:
+        """q (n, 3) at times ``t`` (n,) by inverse kinematics of the CoM path."""
+        r = solve_inverse_kinematics(self.model, self.phi, self.law.height(t), self.com_y,
+                                     self.start, self.end)
+        return r @ _REDUCED_TO_JOINTS.T
+
+    def states(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Exact (q, q̇, q̈), each (n, 3), at times ``t`` (n,) [s]."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        q = self.joint_angles(t)
+        qd, qdd = _joint_rates(self.model, self.phi, q[:, [0, 2]], self.law, t)
+        return q, qd, qdd
+
+    def sampled_states(self, count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The paper's sampling (MODEL.md §3): ``count`` instants, backward differences."""
+        t = np.linspace(0.0, self.takeoff_time, count)
+        q = self.joint_angles(t)
+        step = t[1] - t[0]
+        qd = backward_differences(q, step)
+        return t, q, qd, backward_differences(qd, step)
+
+
+def plan_heuristic(problem: JumpProblem) -> PlanResult:
+    """Plan ``problem`` with the paper's heuristic; evaluate it as ``problem.evaluation`` says.
+
+    ``exact`` mode samples the continuous plan on a uniform grid and reads the paper-style margin
+    at its exact instant; ``paper`` mode reproduces the sampling behind Tables III–IV.
+    """
+    plan = HeuristicPlan.build(problem)
+    model, phi = plan.model, plan.phi
+    count = problem.evaluation.sample_count
+    if problem.evaluation.mode == "paper":
+        t, q, qd, qdd = plan.sampled_states(count)
+        probe = None      # the paper's instant t_to·28/29 is a sample when count = 30
+    else:
+        t = np.linspace(0.0, plan.takeoff_time, count)
+        q, qd, qdd = plan.states(t)
+        t_probe = np.array([plan.takeoff_time * PAPER_MARGIN_FRACTION])
+        probe = evaluate_samples(model, phi, t_probe, *plan.states(t_probe))
+    trajectory = evaluate_samples(model, phi, t, q, qd, qdd)
+    metrics = summarize(model, phi, trajectory, problem.metrics, probe=probe)
+    landing = paper_landing_estimate(model, phi, q[-1], qd[-1], trajectory.com_velocity[-1])
+    law = plan.law
+    return PlanResult(
+        method="heuristic", problem=problem, trajectory=trajectory, metrics=metrics,
+        landing=landing,
+        details={"com_law": {"a1": law.a1, "b1": law.b1, "takeoff_time": law.takeoff_time,
+                             "start_height": law.start_height},
+                 "target_com_y": plan.com_y, "com_y_adjustment": problem.com_y_adjustment,
+                 "initial_posture": (plan.start @ _REDUCED_TO_JOINTS.T).tolist(),
+                 "final_posture": (plan.end @ _REDUCED_TO_JOINTS.T).tolist(),
+                 "evaluation": problem.evaluation.mode, "samples": count},
+    )

@@ -1,0 +1,191 @@
+"""The one metric code: every plan, from every planner, is judged here.
+
+:func:`evaluate_samples` turns sampled joint motion (q, q̇, q̈ at times t) into the full trajectory
+table through the symbolic model (torques by inverse dynamics, CoM, ZMP, momentum, ground
+reaction); :func:`summarize` turns a trajectory table into the push-off metrics. Both planners call
+these two functions and nothing else, so their numbers compare fairly.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .problem import MetricSettings
+from .robot import JOINTS, LegModel
+from .trajectory import Trajectory
+
+#: The paper's stability margin is read at the last of its 30 samples before take-off (MODEL.md §3).
+PAPER_MARGIN_FRACTION = 1.0 - 1.0 / 29.0
+
+
+@dataclass(frozen=True)
+class JointValues:
+    """One number per joint (ankle θ3, knee θ4, hip θ5)."""
+
+    ankle: float
+    knee: float
+    hip: float
+
+    @classmethod
+    def from_array(cls, values: np.ndarray) -> JointValues:
+        return cls(*(float(v) for v in values))
+
+    def to_array(self) -> np.ndarray:
+        return np.array([self.ankle, self.knee, self.hip])
+
+    def to_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """Push-off metrics of a plan, all SI.
+
+    * ``takeoff_time`` [s]; ``takeoff_velocity`` CoM velocity at take-off {x (vertical), y} [m/s];
+    * ``momentum_takeoff``: angular momentum about the CoM at take-off [kg·m²/s] (Table II);
+    * ``zmp_margin`` [m]: the smallest horizontal distance from the ZMP to the nearer edge of the
+      support interval (eq. 25) over the samples whose normal force is at least
+      ``zmp_force_threshold``·M·g; negative when the ZMP leaves the sole;
+    * ``zmp_margin_paper`` [m]: the ZMP's distance from the toe at t = t_to·(1 − 1/29), the value
+      the paper's Table II prints (MODEL.md §3);
+    * ``peak_torque`` / ``peak_velocity`` / ``peak_acceleration``: per joint, the signed extremum on
+      the side of the printed sign of Tables III–IV: the side of the signal's time average (the
+      paper's θ̈4 max is the accelerating peak, not the take-off dip);
+    * ``max_abs_torque`` / ``max_abs_velocity`` [N·m, rad/s]: per joint, max |·| over the push-off;
+    * ``friction_ratio_max``: max |F_t|/N over the same samples as the margin (the friction
+      coefficient the plan needs);
+    * ``min_normal_force`` [N]: the smallest normal force over the push-off before take-off;
+    * ``zmp_exit_time`` [s]: the first instant the ZMP leaves the sole before take-off (linear
+      interpolation between samples; NaN if it never does), and ``zmp_exit_normal_ratio`` the
+      normal force then, as a fraction of M·g.
+    """
+
+    takeoff_time: float
+    takeoff_velocity: dict[str, float]
+    momentum_takeoff: float
+    zmp_margin: float
+    zmp_margin_paper: float
+    peak_torque: JointValues
+    peak_velocity: JointValues
+    peak_acceleration: JointValues
+    max_abs_torque: JointValues
+    max_abs_velocity: JointValues
+    friction_ratio_max: float
+    min_normal_force: float
+    zmp_force_threshold: float
+    zmp_exit_time: float
+    zmp_exit_normal_ratio: float
+
+    def to_dict(self) -> dict[str, object]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, object]) -> Metrics:
+        joint_fields = {"peak_torque", "peak_velocity", "peak_acceleration", "max_abs_torque",
+                        "max_abs_velocity"}
+        values = {}
+        for name in cls.__dataclass_fields__:
+            value = data[name]
+            values[name] = JointValues(**value) if name in joint_fields else value
+        return cls(**values)
+
+
+def evaluate_samples(model: LegModel, phi: float, t: np.ndarray, q: np.ndarray, qd: np.ndarray,
+                     qdd: np.ndarray, tau: np.ndarray | None = None) -> Trajectory:
+    """The trajectory table of sampled joint motion on a plane tilted by ``phi``.
+
+    ``t`` (n,) [s]; ``q``, ``qd``, ``qdd`` (n, 3) [rad, rad/s, rad/s²]. ``tau`` (n, 3) [N·m] is
+    the plan's own torque when it has one; by default the torque is the inverse dynamics
+    τ = H·q̈ + C·q̇ + G of the sampled motion (eq. 7).
+    """
+    values = model.evaluate(q, qd, qdd, phi)
+    return Trajectory(
+        t=np.asarray(t, dtype=float), q=np.asarray(q, dtype=float),
+        qd=np.asarray(qd, dtype=float), qdd=np.asarray(qdd, dtype=float),
+        tau=values["tau"] if tau is None else np.asarray(tau, dtype=float),
+        com=values["com"], com_velocity=values["com_velocity"], zmp_y=values["zmp_y"],
+        momentum=values["momentum"], grf_normal=values["grf_normal"],
+        grf_tangential=values["grf_tangential"],
+    )
+
+
+def signed_peak(values: np.ndarray) -> np.ndarray:
+    """Per column of ``values`` (n, k): the extremum on the side of the column's mean."""
+    values = np.atleast_2d(values)
+    upper, lower = values.max(axis=0), values.min(axis=0)
+    return np.where(values.mean(axis=0) >= 0.0, upper, lower)
+
+
+def support_margin(zmp_y: np.ndarray, heel_y: float, toe_y: float = 0.0) -> np.ndarray:
+    """Horizontal distance of each ZMP sample to the nearer edge of [heel_y, toe_y] (<0 outside)."""
+    return np.minimum(toe_y - zmp_y, zmp_y - heel_y)
+
+
+def zmp_exit(trajectory: Trajectory, heel_y: float, toe_y: float,
+             weight: float) -> tuple[float, float]:
+    """First instant before take-off at which the ZMP leaves [heel_y, toe_y], and N/(M·g) then."""
+    margin = support_margin(trajectory.zmp_y[:-1], heel_y, toe_y)
+    outside = np.flatnonzero(margin < 0.0)
+    if outside.size == 0:
+        return math.nan, math.nan
+    k = int(outside[0])
+    if k == 0:
+        return float(trajectory.t[0]), float(trajectory.grf_normal[0] / weight)
+    share = margin[k - 1] / (margin[k - 1] - margin[k])
+    time = trajectory.t[k - 1] + share * (trajectory.t[k] - trajectory.t[k - 1])
+    normal = trajectory.grf_normal[k - 1] + share * (trajectory.grf_normal[k]
+                                                     - trajectory.grf_normal[k - 1])
+    return float(time), float(normal / weight)
+
+
+def paper_margin(trajectory: Trajectory, probe: Trajectory | None = None) -> float:
+    """The ZMP's distance from the toe at t_to·(1 − 1/29), as Table II prints it (MODEL.md §3).
+
+    ``probe`` is the trajectory evaluated at exactly that instant, when the planner can give it;
+    otherwise the ZMP is interpolated between the samples that bracket it (exact when a sample
+    falls on it, as with the paper's 30 samples).
+    """
+    if probe is not None:
+        return float(-probe.zmp_y[0])
+    instant = float(trajectory.t[-1]) * PAPER_MARGIN_FRACTION
+    before = trajectory.t < float(trajectory.t[-1])
+    return float(-np.interp(instant, trajectory.t[before], trajectory.zmp_y[before]))
+
+
+def summarize(model: LegModel, phi: float, trajectory: Trajectory, settings: MetricSettings,
+              probe: Trajectory | None = None) -> Metrics:
+    """The push-off metrics of ``trajectory`` (its last sample is the take-off instant).
+
+    ``probe``: the plan evaluated at t_to·(1 − 1/29) for the paper-style margin (optional).
+    """
+    weight = model.total_mass * model.gravity
+    loaded = trajectory.grf_normal >= settings.zmp_force_threshold * weight
+    heel_y, toe_y = model.support_interval(phi)
+    margin = support_margin(trajectory.zmp_y[loaded], heel_y, toe_y)
+    friction = np.abs(trajectory.grf_tangential[loaded]) / trajectory.grf_normal[loaded]
+    exit_time, exit_ratio = zmp_exit(trajectory, heel_y, toe_y, weight)
+    return Metrics(
+        takeoff_time=float(trajectory.t[-1]),
+        takeoff_velocity={"x": float(trajectory.com_velocity[-1, 0]),
+                          "y": float(trajectory.com_velocity[-1, 1])},
+        momentum_takeoff=float(trajectory.momentum[-1]),
+        zmp_margin=float(margin.min()) if margin.size else math.nan,
+        zmp_margin_paper=paper_margin(trajectory, probe),
+        peak_torque=JointValues.from_array(signed_peak(trajectory.tau)),
+        peak_velocity=JointValues.from_array(signed_peak(trajectory.qd)),
+        peak_acceleration=JointValues.from_array(signed_peak(trajectory.qdd)),
+        max_abs_torque=JointValues.from_array(np.abs(trajectory.tau).max(axis=0)),
+        max_abs_velocity=JointValues.from_array(np.abs(trajectory.qd).max(axis=0)),
+        friction_ratio_max=float(friction.max()) if friction.size else math.nan,
+        min_normal_force=float(trajectory.grf_normal[:-1].min()),
+        zmp_force_threshold=settings.zmp_force_threshold,
+        zmp_exit_time=exit_time,
+        zmp_exit_normal_ratio=exit_ratio,
+    )
+
+
+__all__ = ["JOINTS", "JointValues", "Metrics", "evaluate_samples", "signed_peak", "summarize",
+           "support_margin", "paper_margin", "zmp_exit"]

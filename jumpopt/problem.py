@@ -1,0 +1,200 @@
+"""Jump problems: plain, validated data loaded from YAML.
+
+A problem file names the robot (a built-in name or a path relative to the problem file), the
+ground's tilt and the jump's targets. Loading embeds the robot's description in the problem, so a
+:class:`JumpProblem` is self-contained plain data that can be hashed, saved with a result and sent
+to another process. Angles accept radians or strings such as ``"pi/18"`` or ``"10 deg"``.
+
+Example (``problems/paper/case01.yaml``)::
+
+    name: case01
+    method: heuristic
+    robot: ../robots/miyadaira2018.yaml
+    tilt: pi/18
+    takeoff_velocity: 0.5
+    final_hip_angle: pi/4
+    com_y: -0.05
+    adjust_com_y: false
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import Field, ValidationInfo, field_validator, model_validator
+
+from .errors import ProblemError
+from .robot import RobotSpec, load_robot
+from .validation import Angle, StrictModel, load_yaml_mapping, validate
+
+#: Paper sampling (MODEL.md §3): Tables III–IV come from 30 samples with backward differences.
+PAPER_SAMPLES = 30
+#: Default number of samples of the exact evaluation.
+EXACT_SAMPLES = 201
+#: Planner names a problem may ask for (the registry is :data:`jumpopt.planners.PLANNERS`).
+METHODS = ("heuristic",)
+
+
+class EvaluationSettings(StrictModel):
+    """How a plan is sampled for its trajectory table and metrics.
+
+    ``exact``: ``samples`` instants (default 201) with analytic joint rates and accelerations.
+    ``paper``: ``samples`` instants (default 30) with backward differences, as the paper's tables.
+    """
+
+    mode: Literal["exact", "paper"] = "exact"
+    samples: Annotated[int, Field(ge=3, le=100_000)] | None = None
+
+    @property
+    def sample_count(self) -> int:
+        if self.samples is not None:
+            return self.samples
+        return PAPER_SAMPLES if self.mode == "paper" else EXACT_SAMPLES
+
+
+class MetricSettings(StrictModel):
+    """Settings of the shared metric code.
+
+    ``zmp_force_threshold``: the ZMP margin and the friction ratio are taken over the samples whose
+    normal ground force is at least this fraction of the body weight M·g (the ZMP is singular as the
+    force vanishes at take-off).
+    """
+
+    zmp_force_threshold: Annotated[float, Field(gt=0, lt=1)] = 0.1
+
+
+class JumpProblem(StrictModel):
+    """A squat-jump problem (Miyadaira et al. 2018, Table II and §III).
+
+    Frames and conventions follow MODEL.md: S0 at the toe, x up, y horizontal.
+
+    * ``tilt`` φ [rad]: the plane's tilt; θ1 = −φ − π/2, so for φ > 0 the heel is below the toe.
+    * ``takeoff_velocity`` [m/s]: vertical CoM speed at take-off, v_CoM(t_to) > 0.
+    * ``initial_hip_angle`` θ5(t0) and ``final_hip_angle`` θ5(t_to) [rad], in (0, π/2) for the
+      final one; the knee follows θ4 = −θ5 (eqs. 8–9).
+    * ``com_y`` [m]: the horizontal CoM position held through the push-off, inside the foot
+      (−l_foot·|cos φ| ≤ y ≤ 0, eq. 25); with ``adjust_com_y`` it is shifted for the tilt (eq. 23).
+    """
+
+    name: str = ""
+    method: str = "heuristic"
+    robot: RobotSpec
+    tilt: Angle = 0.0
+    takeoff_velocity: float
+    initial_hip_angle: Angle = math.pi / 2
+    final_hip_angle: Angle = math.pi / 4
+    com_y: float = -0.05
+    adjust_com_y: bool = False
+    evaluation: EvaluationSettings = EvaluationSettings()
+    metrics: MetricSettings = MetricSettings()
+
+    @field_validator("robot", mode="before")
+    @classmethod
+    def _load_robot(cls, value: Any, info: ValidationInfo) -> Any:
+        if isinstance(value, str | Path):
+            base = (info.context or {}).get("base_dir")
+            return load_robot(value, base)
+        return value
+
+    @field_validator("method")
+    @classmethod
+    def _known_method(cls, value: str) -> str:
+        if value not in METHODS:
+            raise ValueError(f"unknown planner {value!r}; valid methods are {list(METHODS)}")
+        return value
+
+    @field_validator("tilt")
+    @classmethod
+    def _plausible_tilt(cls, value: float) -> float:
+        if not abs(value) < math.pi / 2:
+            raise ValueError(f"{value!r} rad is not a tilt a foot can stand on (|φ| < π/2); "
+                             "a bare number is in radians: write e.g. '10 deg' for degrees")
+        return value
+
+    @field_validator("takeoff_velocity")
+    @classmethod
+    def _positive_speed(cls, value: float) -> float:
+        if not value > 0:
+            raise ValueError(f"must be > 0 (the vertical CoM speed at take-off, m/s), got {value}")
+        if value > 20:
+            raise ValueError(f"{value} m/s is implausible for this leg: speeds are in m/s")
+        return value
+
+    @field_validator("final_hip_angle")
+    @classmethod
+    def _final_hip_range(cls, value: float) -> float:
+        if not 0 < value < math.pi / 2:
+            raise ValueError(f"must lie in (0, π/2) rad (eq. 9), got {value:.6g} rad")
+        return value
+
+    @field_validator("initial_hip_angle")
+    @classmethod
+    def _initial_hip_range(cls, value: float) -> float:
+        if not 0 < value < math.pi:
+            raise ValueError(f"must lie in (0, π) rad, got {value:.6g} rad")
+        return value
+
+    @model_validator(mode="after")
+    def _crouch_deeper_than_takeoff(self) -> JumpProblem:
+        if not self.initial_hip_angle > self.final_hip_angle:
+            raise ValueError(
+                f"initial_hip_angle ({self.initial_hip_angle:.6g} rad) must be larger than "
+                f"final_hip_angle ({self.final_hip_angle:.6g} rad): the leg extends to jump")
+        return self
+
+    @model_validator(mode="after")
+    def _com_over_foot(self) -> JumpProblem:
+        heel = -self.robot.foot.length * abs(math.cos(self.tilt))
+        for label, value in (("com_y", self.com_y), ("com_y (after the tilt adjustment, eq. 23)",
+                                                     self.target_com_y)):
+            if not heel <= value <= 0.0:
+                raise ValueError(f"{label} = {value:.6g} m lies outside the foot: it must satisfy "
+                                 f"{heel:.6g} ≤ y ≤ 0 m (eq. 25; y is measured from the toe, in m)")
+        return self
+
+    # -- derived quantities -------------------------------------------------------------------
+    @property
+    def com_y_adjustment(self) -> float:
+        """dy_Tob_CoM of eq. 22 [m]: the ankle's horizontal shift between the flat and the tilted foot.
+
+        ψ = atan(l2/l1) (eq. 21), dy = l1 − √(l1² + l2²)·cos(ψ − φ) (eq. 22).
+        """
+        sole, upright = self.robot.foot.sole.length, self.robot.foot.upright.length
+        psi = math.atan2(upright, sole)
+        return sole - math.hypot(sole, upright) * math.cos(psi - self.tilt)
+
+    @property
+    def target_com_y(self) -> float:
+        """The horizontal CoM position the heuristic holds: y' = y + dy when adjusted (eq. 23)."""
+        return self.com_y + (self.com_y_adjustment if self.adjust_com_y else 0.0)
+
+    def to_data(self) -> dict[str, Any]:
+        """The problem as plain JSON-ready data (the robot embedded, angles in radians)."""
+        return self.model_dump(mode="json")
+
+    def digest(self) -> str:
+        """A short hash of the problem's content."""
+        payload = json.dumps(self.to_data(), sort_keys=True)
+        return hashlib.sha256(payload.encode()).hexdigest()[:16]
+
+
+def problem_from_data(data: Any, source: str = "problem",
+                      base_dir: Path | None = None) -> JumpProblem:
+    """Validate a mapping as a :class:`JumpProblem`; ``source`` names it in error messages.
+
+    ``base_dir`` is the folder that a relative ``robot:`` path is resolved against.
+    """
+    if not isinstance(data, dict):
+        raise ProblemError(f"{source}: a problem must be a mapping of keys to values")
+    return validate(JumpProblem, data, source, context={"base_dir": base_dir})
+
+
+def load_problem(path: str | Path) -> JumpProblem:
+    """Load and validate a problem file; the robot path is resolved relative to the file."""
+    path = Path(path)
+    data = load_yaml_mapping(path, "problem")
+    return problem_from_data(data, str(path), base_dir=path.parent)

@@ -1,0 +1,434 @@
+"""The robot: its description (a validated robot file) and its symbolic kinematics and dynamics.
+
+This module is the one place that owns the leg's geometry and dynamics. Both planners, the metric
+code and the exporters use the CasADi functions of :class:`LegModel`; nothing else writes a
+kinematic or dynamic equation.
+
+Conventions (``../shared/MODEL.md`` §1, Miyadaira et al. 2018, Fig. 1):
+
+* planar, sagittal; frame S0 at the **toe tip**; **x vertical (up), y horizontal**; gravity −g·e_x;
+* a serial chain of five links: the foot (sole part, link 1, and upright part, link 2, both fixed
+  while the foot is on the ground) then shank, thigh and trunk, driven by the ankle (θ3), knee (θ4)
+  and hip (θ5) joints;
+* a link with absolute angle a points along (x, y) = (cos a, sin a); absolute angles are cumulative
+  sums of joint angles; the sole lies at θ1 = −φ − π/2 on a plane tilted by φ (for φ > 0 the heel is
+  lower than the toe) and the upright part at θ2 = π/2 relative to it;
+* angular quantities (ω, L, moments) are about +z = x × y.
+
+All quantities are SI: m, kg, kg·m², s, rad, N, N·m.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated
+
+import casadi as ca
+import numpy as np
+from pydantic import Field, field_validator, model_validator
+
+from .errors import RobotError
+from .validation import Angle, StrictModel, load_yaml_mapping, validate
+
+#: Joint names of the three actuated joints, in chain order (paper: θ3, θ4, θ5).
+JOINTS = ("ankle", "knee", "hip")
+#: Directory of the robot files that ship with jumpopt (``robot: NAME`` resolves here).
+BUILTIN_ROBOTS = Path(__file__).parent / "data" / "robots"
+#: A length above this (m) is taken as a unit mistake (millimetres given as metres).
+_MAX_PLAUSIBLE_LENGTH = 5.0
+
+PositiveFloat = Annotated[float, Field(gt=0)]
+
+
+# --------------------------------------------------------------------------------------------
+# The robot file
+# --------------------------------------------------------------------------------------------
+class LinkSpec(StrictModel):
+    """One rigid link: length l, CoM distance lc from its proximal joint, mass m, inertia I_z."""
+
+    length: PositiveFloat
+    com: Annotated[float, Field(ge=0)]
+    mass: PositiveFloat
+    inertia: Annotated[float, Field(ge=0)]
+
+    @field_validator("length", "com")
+    @classmethod
+    def _plausible_length(cls, value: float) -> float:
+        if value > _MAX_PLAUSIBLE_LENGTH:
+            raise ValueError(f"{value} m is implausibly long for a leg link: lengths are in metres "
+                             "(did you give millimetres?)")
+        return value
+
+    @model_validator(mode="after")
+    def _com_on_link(self) -> LinkSpec:
+        if self.com > self.length:
+            raise ValueError(f"com = {self.com} m lies beyond the link's length {self.length} m")
+        return self
+
+
+class ActuatorSpec(StrictModel):
+    """A joint's motor as seen at the joint: |τ| ≤ stall_torque·(1 − |q̇|/no_load_speed)."""
+
+    stall_torque: PositiveFloat       # N·m at the joint
+    no_load_speed: PositiveFloat      # rad/s at the joint
+
+
+class JointLimits(StrictModel):
+    """Limits of one joint: position interval [rad], speed bound [rad/s], torque bound [N·m]."""
+
+    position: tuple[Angle, Angle]
+    velocity: PositiveFloat
+    torque: PositiveFloat
+
+    @model_validator(mode="after")
+    def _ordered(self) -> JointLimits:
+        lower, upper = self.position
+        if not lower < upper:
+            raise ValueError(f"position limits must satisfy lower < upper, got [{lower}, {upper}]")
+        return self
+
+
+class ActuatedLinkSpec(LinkSpec):
+    """A link driven by the joint at its proximal end."""
+
+    name: str
+    joint: str
+    limits: JointLimits
+    actuator: ActuatorSpec | None = None
+
+
+class FootSpec(StrictModel):
+    """The two-piece foot: sole length (toe to heel), the sole part and the upright part."""
+
+    length: PositiveFloat
+    sole: LinkSpec
+    upright: LinkSpec
+
+
+class RobotSpec(StrictModel):
+    """A robot file (see ``problems/robots/miyadaira2018.yaml``): Table I of the paper as data."""
+
+    name: str
+    source: str = ""
+    gravity: PositiveFloat = 9.81
+    foot: FootSpec
+    links: tuple[ActuatedLinkSpec, ActuatedLinkSpec, ActuatedLinkSpec]
+
+    @field_validator("links", mode="before")
+    @classmethod
+    def _three_links(cls, value: object) -> object:
+        if isinstance(value, list | tuple) and len(value) != 3:
+            raise ValueError(f"jumpopt models a three-joint leg (ankle, knee, hip): expected 3 "
+                             f"actuated links, got {len(value)}")
+        return value
+
+    @model_validator(mode="after")
+    def _joint_names(self) -> RobotSpec:
+        names = tuple(link.joint for link in self.links)
+        if names != JOINTS:
+            raise ValueError(f"the actuated links' joints must be {list(JOINTS)} in chain order, "
+                             f"got {list(names)}")
+        return self
+
+    @property
+    def total_mass(self) -> float:
+        """M = Σ m_j over all five links, foot included (eq. 1) [kg]."""
+        return self.foot.sole.mass + self.foot.upright.mass + sum(k.mass for k in self.links)
+
+    def fingerprint(self) -> str:
+        """A short hash of the physical content, to tell whether a saved plan matches this robot."""
+        payload = json.dumps(self.model_dump(mode="json"), sort_keys=True)
+        return hashlib.sha256(payload.encode()).hexdigest()[:16]
+
+
+def resolve_robot_path(reference: str, relative_to: Path | None = None) -> Path:
+    """Turn a ``robot:`` entry into a file path.
+
+    A bare name without a suffix or separator (``miyadaira2018``) names a built-in robot file;
+    anything else is a path, relative to ``relative_to`` (the problem file's folder) when not absolute.
+    """
+    if "/" not in reference and "\\" not in reference and not reference.endswith((".yaml", ".yml")):
+        path = BUILTIN_ROBOTS / f"{reference}.yaml"
+        if not path.is_file():
+            known = sorted(p.stem for p in BUILTIN_ROBOTS.glob("*.yaml"))
+            raise RobotError(f"robot: no built-in robot named {reference!r}; built-in robots are "
+                             f"{known}, or give a path to a robot file")
+        return path
+    path = Path(reference)
+    if not path.is_absolute() and relative_to is not None:
+        path = relative_to / path
+    return path
+
+
+def load_robot(reference: str | Path, relative_to: Path | None = None) -> RobotSpec:
+    """Load and validate a robot file (a path, or the name of a built-in robot)."""
+    path = resolve_robot_path(str(reference), relative_to)
+    data = load_yaml_mapping(path, "robot")
+    try:
+        return validate(RobotSpec, data, str(path))
+    except RobotError:
+        raise
+    except ValueError as exc:
+        raise RobotError(str(exc)) from None
+
+
+# --------------------------------------------------------------------------------------------
+# Symbolic kinematics (shared by the fixed-base and the floating-base models)
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _Chain:
+    """Symbolic positions of a five-link chain: joints (2×6: toe, sole end, ankle, knee, hip, head),
+    link CoMs (2×5) and absolute link angles (5)."""
+
+    joints: ca.SX
+    coms: ca.SX
+    angles: ca.SX
+
+
+def _link_list(spec: RobotSpec) -> list[LinkSpec]:
+    return [spec.foot.sole, spec.foot.upright, *spec.links]
+
+
+def _chain(spec: RobotSpec, base_xy: ca.SX, base_angle: ca.SX, q: ca.SX) -> _Chain:
+    """Forward kinematics from the toe at ``base_xy`` with the sole at absolute angle ``base_angle``."""
+    relative = [base_angle, ca.SX(math.pi / 2), q[0], q[1], q[2]]
+    angle = ca.SX(0)
+    point = base_xy
+    joints, coms, angles = [point], [], []
+    for link, rel in zip(_link_list(spec), relative, strict=True):
+        angle = angle + rel
+        axis = ca.vertcat(ca.cos(angle), ca.sin(angle))
+        coms.append(point + link.com * axis)
+        point = point + link.length * axis
+        joints.append(point)
+        angles.append(angle)
+    return _Chain(ca.horzcat(*joints), ca.horzcat(*coms), ca.vertcat(*angles))
+
+
+def _cross(a: ca.SX, b: ca.SX) -> ca.SX:
+    """z-component of the planar cross product a × b with (x, y) components."""
+    return a[0] * b[1] - a[1] * b[0]
+
+
+@dataclass(frozen=True)
+class _Mechanics:
+    """Symbolic mechanics of a chain in generalized coordinates Q (velocities dQ, accelerations ddQ)."""
+
+    mass_matrix: ca.SX
+    coriolis_matrix: ca.SX
+    gravity: ca.SX
+    kinetic: ca.SX
+    potential: ca.SX
+    com: ca.SX
+    com_velocity: ca.SX
+    com_acceleration: ca.SX
+    momentum: ca.SX           # about the whole-body CoM (eq. 6)
+    momentum_origin: ca.SX    # about the origin of S0
+    momentum_origin_rate: ca.SX
+    inertia_com: ca.SX        # whole-body inertia about the CoM, I' = Σ(I_j + m_j|r_j|²)
+
+
+def _mechanics(spec: RobotSpec, chain: _Chain, Q: ca.SX, dQ: ca.SX, ddQ: ca.SX) -> _Mechanics:
+    links = _link_list(spec)
+    masses = [link.mass for link in links]
+    total = sum(masses)
+    gravity = spec.gravity
+    com = sum((m * chain.coms[:, j] for j, m in enumerate(masses)), ca.SX.zeros(2)) / total
+
+    def rate(expr: ca.SX) -> ca.SX:
+        return ca.jtimes(expr, Q, dQ)
+
+    def accel(expr: ca.SX) -> ca.SX:
+        velocity = rate(expr)
+        return ca.jtimes(velocity, Q, dQ) + ca.jtimes(velocity, dQ, ddQ)
+
+    kinetic = ca.SX(0)
+    potential = ca.SX(0)
+    momentum = ca.SX(0)
+    momentum_origin = ca.SX(0)
+    momentum_origin_rate = ca.SX(0)
+    inertia_com = ca.SX(0)
+    com_velocity = rate(com)
+    for j, link in enumerate(links):
+        position = chain.coms[:, j]
+        velocity = rate(position)
+        omega = rate(chain.angles[j])
+        offset = position - com
+        kinetic += 0.5 * link.mass * ca.dot(velocity, velocity) + 0.5 * link.inertia * omega**2
+        potential += link.mass * gravity * position[0]
+        momentum += link.mass * _cross(offset, velocity - com_velocity) + link.inertia * omega
+        momentum_origin += link.mass * _cross(position, velocity) + link.inertia * omega
+        momentum_origin_rate += (link.mass * _cross(position, accel(position))
+                                 + link.inertia * accel(chain.angles[j]))
+        inertia_com += link.inertia + link.mass * ca.dot(offset, offset)
+
+    mass_matrix = ca.hessian(kinetic, dQ)[0]
+    n = Q.shape[0]
+    coriolis = ca.SX.zeros(n, n)
+    dH = [ca.jacobian(mass_matrix[:, k], Q) for k in range(n)]   # dH[k][i, l] = ∂H_ik/∂Q_l
+    for i in range(n):
+        for j in range(n):   # Christoffel symbols: ½(∂H_ij/∂q_k + ∂H_ik/∂q_j − ∂H_jk/∂q_i)·q̇_k
+            coriolis[i, j] = sum(0.5 * (dH[j][i, k] + dH[k][i, j] - dH[k][j, i]) * dQ[k]
+                                 for k in range(n))
+    return _Mechanics(
+        mass_matrix=ca.simplify(mass_matrix),
+        coriolis_matrix=coriolis,
+        gravity=ca.gradient(potential, Q),
+        kinetic=kinetic,
+        potential=potential,
+        com=com,
+        com_velocity=com_velocity,
+        com_acceleration=accel(com),
+        momentum=momentum,
+        momentum_origin=momentum_origin,
+        momentum_origin_rate=momentum_origin_rate,
+        inertia_com=inertia_com,
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# The model
+# --------------------------------------------------------------------------------------------
+#: Names and sizes of the outputs of :meth:`LegModel.evaluate`, in order.
+EVALUATION_OUTPUTS: tuple[tuple[str, int], ...] = (
+    ("tau", 3), ("com", 2), ("com_velocity", 2), ("com_acceleration", 2),
+    ("momentum", 1), ("inertia_com", 1), ("ground_force", 2), ("ground_moment", 1),
+    ("grf_normal", 1), ("grf_tangential", 1), ("zmp_y", 1), ("ankle", 2),
+    ("kinetic_energy", 1), ("potential_energy", 1),
+)
+
+
+class LegModel:
+    """Symbolic kinematics and dynamics of the leg on a plane tilted by φ, as CasADi Functions.
+
+    The functions are built once, with the tilt ``phi`` as a symbolic input, and shared by every
+    planner. Inputs: ``q``, ``qd``, ``qdd`` (3×1: ankle θ3, knee θ4, hip θ5, rad, rad/s, rad/s²),
+    ``tau`` (3×1, N·m), ``phi`` (rad). All positions are in S0 (toe at the origin, x up).
+
+    Fixed-base functions (foot on the ground):
+
+    * ``joint_positions(q, phi)`` → 2×6 (toe, sole end, ankle, knee, hip, trunk tip);
+      ``link_coms(q, phi)`` → 2×5; ``link_angles(q, phi)`` → 5×1 absolute angles;
+    * ``com(q, phi)`` → 2×1, ``com_jacobian(q, phi)`` → 2×3,
+      ``com_velocity(q, qd, phi)``, ``com_acceleration(q, qd, qdd, phi)`` → 2×1;
+    * ``mass_matrix(q, phi)`` → H 3×3, ``coriolis_matrix(q, qd, phi)`` → C 3×3 (Christoffel),
+      ``coriolis(q, qd, phi)`` → C·q̇ 3×1, ``gravity(q, phi)`` → G 3×1 (eq. 7);
+    * ``inverse_dynamics(q, qd, qdd, phi)`` → τ 3×1; ``forward_dynamics(q, qd, tau, phi)`` → q̈ 3×1;
+    * ``momentum(q, qd, phi)`` → L about the whole-body CoM (eq. 6), kg·m²/s;
+      ``inertia_com(q, phi)`` → I' about the CoM, kg·m²;
+    * ``ground_wrench(q, qd, qdd, phi)`` → (F 2×1 in S0, moment about the toe) exerted by the ground;
+      ``ground_reaction(q, qd, qdd, phi)`` → (normal N, tangential F_t) on the tilted plane, F_t
+      positive up the slope from heel to toe, along (sin φ, cos φ);
+      ``zmp_y(q, qd, qdd, phi)`` → horizontal coordinate of the centre of pressure on the sole
+      (equals eq. 24 whenever the ground force is vertical, as in the paper's plans);
+    * ``energy(q, qd, phi)`` → (kinetic, potential), J.
+
+    :meth:`evaluate` evaluates all of the above for many samples in one call.
+    """
+
+    def __init__(self, spec: RobotSpec):
+        self.spec = spec
+        self.total_mass = spec.total_mass
+        self.gravity = spec.gravity
+        self.foot_length = spec.foot.length
+        self._maps: dict[int, ca.Function] = {}
+        self._build_fixed_base()
+
+    # -- construction ----------------------------------------------------------------------
+    def _build_fixed_base(self) -> None:
+        q, qd, qdd = ca.SX.sym("q", 3), ca.SX.sym("qd", 3), ca.SX.sym("qdd", 3)
+        tau, phi = ca.SX.sym("tau", 3), ca.SX.sym("phi")
+        chain = _chain(self.spec, ca.SX.zeros(2), -phi - math.pi / 2, q)
+        mech = _mechanics(self.spec, chain, q, qd, qdd)
+        bias = ca.mtimes(mech.coriolis_matrix, qd)
+        torque = ca.mtimes(mech.mass_matrix, qdd) + bias + mech.gravity
+        total, gravity = self.total_mass, self.gravity
+        force = total * (mech.com_acceleration + ca.vertcat(gravity, 0))
+        moment = mech.momentum_origin_rate - total * gravity * mech.com[1]
+        normal = force[0] * ca.cos(phi) - force[1] * ca.sin(phi)
+        tangential = force[0] * ca.sin(phi) + force[1] * ca.cos(phi)
+        zmp_y = -moment * ca.cos(phi) / normal
+
+        def fn(name, inputs, outputs, in_names, out_names):
+            return ca.Function(name, inputs, outputs, in_names, out_names)
+
+        q_phi, q_qd_phi = [q, phi], [q, qd, phi]
+        full = [q, qd, qdd, phi]
+        self.joint_positions = fn("joint_positions", q_phi, [chain.joints], ["q", "phi"], ["p"])
+        self.link_coms = fn("link_coms", q_phi, [chain.coms], ["q", "phi"], ["c"])
+        self.link_angles = fn("link_angles", q_phi, [chain.angles], ["q", "phi"], ["a"])
+        self.com = fn("com", q_phi, [mech.com], ["q", "phi"], ["com"])
+        self.com_jacobian = fn("com_jacobian", q_phi, [ca.jacobian(mech.com, q)],
+                               ["q", "phi"], ["J"])
+        self.com_velocity = fn("com_velocity", q_qd_phi, [mech.com_velocity],
+                               ["q", "qd", "phi"], ["v"])
+        self.com_acceleration = fn("com_acceleration", full, [mech.com_acceleration],
+                                   ["q", "qd", "qdd", "phi"], ["a"])
+        self.mass_matrix = fn("mass_matrix", q_phi, [mech.mass_matrix], ["q", "phi"], ["H"])
+        self.coriolis_matrix = fn("coriolis_matrix", q_qd_phi, [mech.coriolis_matrix],
+                                  ["q", "qd", "phi"], ["C"])
+        self.coriolis = fn("coriolis", q_qd_phi, [bias], ["q", "qd", "phi"], ["Cqd"])
+        self.gravity_torque = fn("gravity", q_phi, [mech.gravity], ["q", "phi"], ["G"])
+        self.inverse_dynamics = fn("inverse_dynamics", full, [torque],
+                                   ["q", "qd", "qdd", "phi"], ["tau"])
+        self.forward_dynamics = fn(
+            "forward_dynamics", [q, qd, tau, phi],
+            [ca.solve(mech.mass_matrix, tau - bias - mech.gravity)],
+            ["q", "qd", "tau", "phi"], ["qdd"])
+        self.momentum = fn("momentum", q_qd_phi, [mech.momentum], ["q", "qd", "phi"], ["L"])
+        self.inertia_com = fn("inertia_com", q_phi, [mech.inertia_com], ["q", "phi"], ["I"])
+        self.ground_wrench = fn("ground_wrench", full, [force, moment],
+                                ["q", "qd", "qdd", "phi"], ["force", "moment"])
+        self.ground_reaction = fn("ground_reaction", full, [normal, tangential],
+                                  ["q", "qd", "qdd", "phi"], ["normal", "tangential"])
+        self.zmp_y = fn("zmp_y", full, [zmp_y], ["q", "qd", "qdd", "phi"], ["zmp_y"])
+        self.energy = fn("energy", q_qd_phi, [mech.kinetic, mech.potential],
+                         ["q", "qd", "phi"], ["kinetic", "potential"])
+        values = {
+            "tau": torque, "com": mech.com, "com_velocity": mech.com_velocity,
+            "com_acceleration": mech.com_acceleration, "momentum": mech.momentum,
+            "inertia_com": mech.inertia_com, "ground_force": force, "ground_moment": moment,
+            "grf_normal": normal, "grf_tangential": tangential, "zmp_y": zmp_y,
+            "ankle": chain.joints[:, 2], "kinetic_energy": mech.kinetic,
+            "potential_energy": mech.potential,
+        }
+        stacked = ca.vertcat(*[values[name] for name, _ in EVALUATION_OUTPUTS])
+        self._evaluate = fn("evaluate", full, [stacked], ["q", "qd", "qdd", "phi"], ["out"])
+
+    # -- numeric helpers ---------------------------------------------------------------------
+    def _mapped(self, count: int) -> ca.Function:
+        if count not in self._maps:
+            self._maps[count] = self._evaluate.map(count)
+        return self._maps[count]
+
+    def evaluate(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                 phi: float) -> dict[str, np.ndarray]:
+        """Evaluate every fixed-base quantity at ``n`` samples in one call.
+
+        ``q``, ``qd``, ``qdd``: arrays of shape (n, 3). Returns a dict of arrays, each of shape
+        (n,) or (n, k), keyed by the names of :data:`EVALUATION_OUTPUTS`.
+        """
+        q, qd, qdd = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (q, qd, qdd))
+        count = q.shape[0]
+        out = np.asarray(self._mapped(count)(q.T, qd.T, qdd.T, phi)).T
+        result, row = {}, 0
+        for name, size in EVALUATION_OUTPUTS:
+            block = out[:, row:row + size]
+            result[name] = block[:, 0] if size == 1 else block
+            row += size
+        return result
+
+    def support_interval(self, phi: float) -> tuple[float, float]:
+        """Horizontal extent of the sole, (y_heel, y_toe) = (−l_foot·|cos φ|, 0) (eq. 25) [m]."""
+        return -self.foot_length * abs(math.cos(phi)), 0.0
+
+
+@functools.lru_cache(maxsize=8)
+def leg_model(spec: RobotSpec) -> LegModel:
+    """The :class:`LegModel` of ``spec``, built once per process and robot (specs are frozen)."""
+    return LegModel(spec)

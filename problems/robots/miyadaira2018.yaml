@@ -1,0 +1,1 @@
+../../jumpopt/data/robots/miyadaira2018.yaml

@@ -1,0 +1,29 @@
+"""Shared fixtures: the paper's robot and its model, built once per test session."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from jumpopt.problem import JumpProblem, problem_from_data
+from jumpopt.robot import LegModel, RobotSpec, leg_model, load_robot
+
+REPO = Path(__file__).resolve().parents[1]
+PROBLEMS = REPO / "problems"
+
+
+@pytest.fixture(scope="session")
+def robot() -> RobotSpec:
+    return load_robot("miyadaira2018")
+
+
+@pytest.fixture(scope="session")
+def model(robot: RobotSpec) -> LegModel:
+    return leg_model(robot)
+
+
+def make_problem(**fields) -> JumpProblem:
+    """A paper-like problem (flat, v_to = 0.5 m/s) with ``fields`` overriding its entries."""
+    data = {"robot": "miyadaira2018", "takeoff_velocity": 0.5, **fields}
+    return problem_from_data(data, "test problem")

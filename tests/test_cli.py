@@ -1,0 +1,113 @@
+"""The command line: solve and reproduce, and one test per bad-input message (exit code 2)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+from conftest import PROBLEMS
+from jumpopt.cli import main
+from jumpopt.result import PlanResult
+
+CASE = PROBLEMS / "paper" / "case01.yaml"
+
+
+def write_problem(tmp_path, **changes) -> str:
+    data = yaml.safe_load(CASE.read_text())
+    data["robot"] = str(PROBLEMS / "robots" / "miyadaira2018.yaml")
+    for key, value in changes.items():
+        if value is None:
+            data.pop(key, None)
+        else:
+            data[key] = value
+    path = tmp_path / "problem.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return str(path)
+
+
+def run(args, capsys):
+    code = main(args)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_solve_writes_a_result(tmp_path, capsys):
+    code, out, _ = run(["solve", str(CASE), "--out", str(tmp_path / "r")], capsys)
+    assert code == 0 and "heuristic: ok" in out
+    result = PlanResult.read(tmp_path / "r")
+    assert result.problem.name == "case01"
+
+
+def test_reproduce_writes_the_tables(tmp_path, capsys):
+    code, out, _ = run(["reproduce", "--out", str(tmp_path / "repro")], capsys)
+    assert code == 0 and "Tables II-IV reproduced" in out
+    assert (tmp_path / "repro" / "report.md").is_file()
+
+
+@pytest.mark.parametrize("changes, message", [
+    ({"takeof_velocity": 0.5}, r"problem\.yaml: takeof_velocity: unknown key"),
+    ({"takeoff_velocity": float("nan")}, r"takeoff_velocity: must be a finite number"),
+    ({"takeoff_velocity": -0.5}, r"takeoff_velocity: must be > 0"),
+    ({"takeoff_velocity": None}, r"takeoff_velocity: required key is missing"),
+    ({"final_hip_angle": "100 deg"}, r"final_hip_angle: must lie in \(0, π/2\)"),
+    ({"final_hip_angle": "-pi/4"}, r"final_hip_angle: must lie in \(0, π/2\)"),
+    ({"com_y": -0.2}, r"com_y = -0.2 m lies outside the foot"),
+    ({"com_y": 0.01}, r"com_y = 0.01 m lies outside the foot"),
+    ({"tilt": 10}, r"tilt: 10.0 rad is not a tilt .* write e.g. '10 deg'"),
+    ({"tilt": "ten"}, r"tilt: angle 'ten' is not understood"),
+    ({"method": "magic"}, r"method: unknown planner 'magic'"),
+    ({"robot": "nowhere/robot.yaml"}, r"robot: .*robot\.yaml: robot file not found"),
+    ({"evaluation": {"mode": "fast"}}, r"evaluation\.mode: Input should be 'exact' or 'paper'"),
+])
+def test_bad_problem_files_exit_2_with_one_message(tmp_path, capsys, changes, message):
+    code, _, err = run(["solve", write_problem(tmp_path, **changes), "--out",
+                        str(tmp_path / "r")], capsys)
+    assert code == 2
+    assert err.startswith("jumpopt: error: ") and err.count("\n") == 1, err
+    assert __import__("re").search(message, err), err
+    assert not (tmp_path / "r").exists()
+
+
+def test_missing_problem_file(tmp_path, capsys):
+    code, _, err = run(["solve", str(tmp_path / "absent.yaml"), "--out", str(tmp_path)], capsys)
+    assert code == 2 and "absent.yaml: problem file not found" in err
+
+
+def test_not_a_mapping(tmp_path, capsys):
+    path = tmp_path / "list.yaml"
+    path.write_text("- 1\n- 2\n")
+    code, _, err = run(["solve", str(path), "--out", str(tmp_path / "r")], capsys)
+    assert code == 2 and "must be a YAML mapping" in err
+
+
+def test_unreachable_posture(tmp_path, capsys):
+    """A leg too short to put its CoM over the requested point of the foot."""
+    robot = yaml.safe_load((PROBLEMS / "robots" / "miyadaira2018.yaml").read_text())
+    for link in robot["links"]:
+        link["length"], link["com"] = 0.02, 0.01
+    robot_path = tmp_path / "short.yaml"
+    robot_path.write_text(yaml.safe_dump(robot))
+    problem = write_problem(tmp_path, robot=str(robot_path), com_y=-0.01)
+    code, _, err = run(["solve", problem, "--out", str(tmp_path / "r")], capsys)
+    assert code == 2
+    assert "com_y = -0.01 m cannot be reached with the hip at 1.5708 rad" in err
+
+
+def test_console_script_prints_no_traceback(tmp_path):
+    exe = shutil.which("jumpopt") or f"{sys.executable} -m jumpopt.cli"
+    problem = write_problem(tmp_path, takeoff_velocity=float("nan"))
+    proc = subprocess.run([*exe.split(), "solve", problem, "--out", str(tmp_path / "r")],
+                          capture_output=True, text=True, check=False)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr and "takeoff_velocity" in proc.stderr
+
+
+def test_summary_records_the_problem_as_loaded(tmp_path, capsys):
+    run(["solve", write_problem(tmp_path, tilt="10 deg"), "--out", str(tmp_path / "r")], capsys)
+    summary = json.loads((tmp_path / "r" / "summary.json").read_text())
+    assert summary["problem"]["tilt"] == pytest.approx(0.17453292519943295)
