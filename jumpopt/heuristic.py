@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .errors import PostureError
+from .errors import PostureError, ProblemError
 from .flight import paper_landing_estimate
 from .metrics import PAPER_MARGIN_FRACTION, evaluate_samples, summarize
 from .problem import JumpProblem
@@ -230,6 +230,9 @@ def plan_heuristic(problem: JumpProblem) -> PlanResult:
     ``exact`` mode samples the continuous plan on a uniform grid and reads the paper-style margin
     at its exact instant; ``paper`` mode reproduces the sampling behind Tables III–IV.
     """
+    if problem.takeoff_velocity_y != 0.0:
+        raise ProblemError(f"takeoff_velocity_y: the heuristic holds y_CoM fixed (eq. 8), so it "
+                           f"needs 0 m/s, got {problem.takeoff_velocity_y}; use method: collocation")
     plan = HeuristicPlan.build(problem)
     model, phi = plan.model, plan.phi
     count = problem.evaluation.sample_count

@@ -9,25 +9,61 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
+from typing import Protocol
 
 from .errors import ProblemError
 from .heuristic import plan_heuristic
 from .problem import JumpProblem, load_problem
 from .result import PlanResult
 
-#: Planner functions by method name.
-PLANNERS: dict[str, Callable[[JumpProblem], PlanResult]] = {
-    "heuristic": plan_heuristic,
+
+class Planner(Protocol):
+    """A planner session: builds what it needs once, then solves many problems.
+
+    ``solve(problem, warm_start)`` returns a :class:`PlanResult`; ``warm_start`` is an earlier
+    result of the same planner (a neighbouring problem) that an iterative planner may start from,
+    and that a direct one ignores. A session holds solver objects and must not cross processes:
+    make one per process with :func:`make_planner`.
+    """
+
+    def solve(self, problem: JumpProblem, warm_start: PlanResult | None = None) -> PlanResult: ...
+
+
+class FunctionPlanner:
+    """A :class:`Planner` around a plain function ``JumpProblem -> PlanResult`` (no warm start)."""
+
+    def __init__(self, function: Callable[[JumpProblem], PlanResult]):
+        self._function = function
+
+    def solve(self, problem: JumpProblem, warm_start: PlanResult | None = None) -> PlanResult:
+        return self._function(problem)
+
+
+def _collocation_planner() -> Planner:
+    from .collocation import CollocationPlanner  # imported on demand: builds NLPs
+
+    return CollocationPlanner()
+
+
+#: Planner factories by method name.
+PLANNERS: dict[str, Callable[[], Planner]] = {
+    "heuristic": lambda: FunctionPlanner(plan_heuristic),
+    "collocation": _collocation_planner,
 }
+
+
+def make_planner(method: str) -> Planner:
+    """A new planner session for ``method``; unknown names list the valid ones."""
+    try:
+        factory = PLANNERS[method]
+    except KeyError:
+        raise ProblemError(f"method: unknown planner {method!r}; valid methods are "
+                           f"{sorted(PLANNERS)}") from None
+    return factory()
 
 
 def solve(problem: JumpProblem | str | Path) -> PlanResult:
     """Plan ``problem`` (a :class:`JumpProblem` or the path of a problem file) with its method."""
     if not isinstance(problem, JumpProblem):
         problem = load_problem(problem)
-    try:
-        planner = PLANNERS[problem.method]
-    except KeyError:
-        raise ProblemError(f"method: unknown planner {problem.method!r}; valid methods are "
-                           f"{sorted(PLANNERS)}") from None
-    return planner(problem)
+    return make_planner(problem.method).solve(problem)

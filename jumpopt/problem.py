@@ -36,7 +36,9 @@ PAPER_SAMPLES = 30
 #: Default number of samples of the exact evaluation.
 EXACT_SAMPLES = 201
 #: Planner names a problem may ask for (the registry is :data:`jumpopt.planners.PLANNERS`).
-METHODS = ("heuristic",)
+METHODS = ("heuristic", "collocation")
+#: Objective terms of the optimizer, by name (``collocation.objective``).
+OBJECTIVE_TERMS = ("torque_squared", "peak_torque", "energy", "time")
 
 
 class EvaluationSettings(StrictModel):
@@ -67,6 +69,66 @@ class MetricSettings(StrictModel):
     zmp_force_threshold: Annotated[float, Field(gt=0, lt=1)] = 0.1
 
 
+class DurationBounds(StrictModel):
+    """Bounds of the optimizer's free push-off duration [s]."""
+
+    min: Annotated[float, Field(gt=0)] = 0.05
+    max: Annotated[float, Field(gt=0)] = 1.0
+
+    @model_validator(mode="after")
+    def _ordered(self) -> DurationBounds:
+        if not self.min < self.max:
+            raise ValueError(f"min ({self.min} s) must be smaller than max ({self.max} s)")
+        return self
+
+
+class CollocationSettings(StrictModel):
+    """Settings of the direct-collocation optimizer (``method: collocation``).
+
+    * ``knots`` N; ``scheme`` trapezoidal or Hermite–Simpson; ``dynamics`` inverse (q̈ and τ as
+      variables, H·q̈ + C·q̇ + G = τ as constraints) or forward (τ the control, q̈ = H⁻¹(τ − C·q̇ − G));
+    * ``objective``: one term name, or a mapping of term names to weights (a weighted sum); terms
+      are :data:`OBJECTIVE_TERMS`;
+    * ``duration``: bounds of the free push-off time; ``final_hip_angle``: ``fixed`` at the
+      problem's value (as the paper) or ``free`` within (0, π/2) and the joint limits;
+    * ``zmp_margin`` [m]: the ZMP stays this far inside the sole; ``torque_rate_limit`` [N·m/s]:
+      |τ̇| bound; ``takeoff_momentum`` [kg·m²/s]: the angular momentum about the CoM at take-off;
+    * ``solver``: ``ipopt`` or ``fatrop``; ``jit``: compile the NLP's functions (cached on disk);
+      ``max_iterations``, ``tolerance``, ``ipopt_options`` (passed through), ``verbose``.
+    """
+
+    knots: Annotated[int, Field(ge=4, le=2000)] = 50
+    scheme: Literal["trapezoidal", "hermite_simpson"] = "trapezoidal"
+    dynamics: Literal["inverse", "forward"] = "forward"
+    objective: str | dict[str, Annotated[float, Field(gt=0)]] = "torque_squared"
+    duration: DurationBounds = DurationBounds()
+    final_hip_angle: Literal["fixed", "free"] = "fixed"
+    zmp_margin: Annotated[float, Field(ge=0)] = 0.01
+    torque_rate_limit: Annotated[float, Field(gt=0)] = 100.0
+    takeoff_momentum: float = 0.0
+    solver: Literal["ipopt", "fatrop"] = "ipopt"
+    jit: bool = False
+    max_iterations: Annotated[int, Field(ge=1)] = 1000
+    tolerance: Annotated[float, Field(gt=0)] = 1e-8
+    ipopt_options: dict[str, str | int | float] = {}
+    verbose: bool = False
+
+    @field_validator("objective")
+    @classmethod
+    def _known_terms(cls, value: str | dict[str, float]) -> str | dict[str, float]:
+        names = [value] if isinstance(value, str) else list(value)
+        unknown = [name for name in names if name not in OBJECTIVE_TERMS]
+        if unknown or not names:
+            raise ValueError(f"unknown objective term(s) {unknown}; valid terms are "
+                             f"{list(OBJECTIVE_TERMS)} (a name, or a mapping of names to weights)")
+        return value
+
+    @property
+    def objective_weights(self) -> dict[str, float]:
+        """The objective as a mapping of term names to weights."""
+        return {self.objective: 1.0} if isinstance(self.objective, str) else dict(self.objective)
+
+
 class JumpProblem(StrictModel):
     """A squat-jump problem (Miyadaira et al. 2018, Table II and §III).
 
@@ -78,6 +140,10 @@ class JumpProblem(StrictModel):
       final one; the knee follows θ4 = −θ5 (eqs. 8–9).
     * ``com_y`` [m]: the horizontal CoM position held through the push-off, inside the foot
       (−l_foot·|cos φ| ≤ y ≤ 0, eq. 25); with ``adjust_com_y`` it is shifted for the tilt (eq. 23).
+      The optimizer starts from the same initial posture (at rest) as the heuristic.
+    * ``takeoff_velocity_y`` [m/s]: horizontal CoM speed at take-off (the heuristic needs 0).
+    * ``friction_coefficient`` μ: the ground's friction; the optimizer keeps |F_t| ≤ μ·N (the
+      heuristic only reports the ratio it needs).
     """
 
     name: str = ""
@@ -89,8 +155,11 @@ class JumpProblem(StrictModel):
     final_hip_angle: Angle = math.pi / 4
     com_y: float = -0.05
     adjust_com_y: bool = False
+    takeoff_velocity_y: float = 0.0
+    friction_coefficient: Annotated[float, Field(gt=0, le=10)] = 0.7
     evaluation: EvaluationSettings = EvaluationSettings()
     metrics: MetricSettings = MetricSettings()
+    collocation: CollocationSettings = CollocationSettings()
 
     @field_validator("robot", mode="before")
     @classmethod
@@ -180,6 +249,59 @@ class JumpProblem(StrictModel):
         """A short hash of the problem's content."""
         payload = json.dumps(self.to_data(), sort_keys=True)
         return hashlib.sha256(payload.encode()).hexdigest()[:16]
+
+
+def _set_path(data: Any, path: str, value: Any) -> None:
+    """Set ``value`` at a field path such as ``tilt``, ``collocation.knots`` or
+    ``robot.links[0].limits.torque`` in plain (JSON-like) data; ``KeyError`` names a bad step."""
+    steps: list[str | int] = []
+    for part in path.split("."):
+        name, _, rest = part.partition("[")
+        if name:
+            steps.append(name)
+        while rest:
+            index, _, rest = rest.partition("]")
+            if not index.isdigit():
+                raise KeyError(f"{path!r}: {index!r} is not a list index")
+            steps.append(int(index))
+            rest = rest.lstrip("[")
+    if not steps:
+        raise KeyError(f"{path!r}: empty field path")
+    def spelled(upto: int) -> str:
+        text = ""
+        for step in steps[:upto]:
+            text += f"[{step}]" if isinstance(step, int) else (f".{step}" if text else step)
+        return text
+
+    node = data
+    for depth, step in enumerate(steps):
+        where = spelled(depth + 1)
+        if isinstance(step, int):
+            if not isinstance(node, list) or not 0 <= step < len(node):
+                raise KeyError(f"{path!r}: no item [{step}] at {where!r}")
+        elif not isinstance(node, dict) or step not in node:
+            raise KeyError(f"{path!r}: no field {step!r} (at {where!r})")
+        if depth == len(steps) - 1:
+            node[step] = value
+        else:
+            node = node[step]
+
+
+def with_overrides(problem: JumpProblem, overrides: dict[str, Any],
+                   source: str = "overrides") -> JumpProblem:
+    """A copy of ``problem`` with values set at field paths, validated again.
+
+    ``overrides`` maps field paths (``"tilt"``, ``"collocation.objective"``,
+    ``"robot.links[0].limits.torque"``) to values (angles may be strings). Raises
+    :class:`ProblemError` naming the path when it does not exist or the value is invalid.
+    """
+    data = problem.to_data()
+    for path, value in overrides.items():
+        try:
+            _set_path(data, path, value)
+        except KeyError as exc:
+            raise ProblemError(f"{source}: unknown field path {exc.args[0]}") from None
+    return problem_from_data(data, source)
 
 
 def problem_from_data(data: Any, source: str = "problem",

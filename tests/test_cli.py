@@ -111,3 +111,30 @@ def test_summary_records_the_problem_as_loaded(tmp_path, capsys):
     run(["solve", write_problem(tmp_path, tilt="10 deg"), "--out", str(tmp_path / "r")], capsys)
     summary = json.loads((tmp_path / "r" / "summary.json").read_text())
     assert summary["problem"]["tilt"] == pytest.approx(0.17453292519943295)
+
+
+def test_overrides_by_field_path():
+    from jumpopt.errors import ProblemError
+    from jumpopt.problem import load_problem, with_overrides
+
+    problem = load_problem(CASE)
+    changed = with_overrides(problem, {"tilt": "-5 deg", "robot.links[1].limits.torque": 3.0,
+                                       "collocation.objective": {"peak_torque": 1.0, "time": 0.1}})
+    assert changed.tilt == pytest.approx(-0.08726646259971647)
+    assert changed.robot.links[1].limits.torque == 3.0
+    assert changed.collocation.objective_weights == {"peak_torque": 1.0, "time": 0.1}
+    assert problem.robot.links[1].limits.torque == 2.5          # the original is untouched
+    with pytest.raises(ProblemError, match=r"unknown field path 'tilts': no field 'tilts'"):
+        with_overrides(problem, {"tilts": 0.1})
+    with pytest.raises(ProblemError, match=r"no item \[5\] at 'robot.links\[5\]'"):
+        with_overrides(problem, {"robot.links[5].mass": 1.0})
+    with pytest.raises(ProblemError, match=r"takeoff_velocity: must be > 0"):
+        with_overrides(problem, {"takeoff_velocity": -1.0})
+    with pytest.raises(ProblemError, match=r"collocation\.objective: .*unknown objective term"):
+        with_overrides(problem, {"collocation.objective": "comfort"})
+
+
+def test_heuristic_refuses_a_horizontal_takeoff_speed(tmp_path, capsys):
+    code, _, err = run(["solve", write_problem(tmp_path, takeoff_velocity_y=0.1), "--out",
+                        str(tmp_path / "r")], capsys)
+    assert code == 2 and "takeoff_velocity_y: the heuristic holds y_CoM fixed" in err
