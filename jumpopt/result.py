@@ -68,6 +68,27 @@ class PlanResult:
             "problem": self.problem.to_data(),
         }
 
+    def flat_row(self) -> dict[str, Any]:
+        """Every scalar of the summary (metrics, landing, solver stats) as one flat mapping.
+
+        Nested names are joined with ``.`` (``peak_torque.ankle``, ``landing.ankle_y``,
+        ``solver.iterations``); the problem itself is left out. One row of a comparison or sweep table.
+        """
+        summary = self.summary()
+        summary.pop("problem")
+        summary.pop("details")
+        row: dict[str, Any] = {}
+
+        def add(prefix: str, value: Any) -> None:
+            if isinstance(value, dict):
+                for key, item in value.items():
+                    add(f"{prefix}.{key}" if prefix else str(key), item)
+            elif isinstance(value, bool | int | float | str) or value is None:
+                row[prefix] = value
+
+        add("", summary)
+        return row
+
     def write(self, folder: str | Path) -> Path:
         """Write the result folder (created if needed); return its path."""
         folder = Path(folder)

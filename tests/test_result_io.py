@@ -83,3 +83,20 @@ def test_corrupt_files_are_named(tmp_path, result, name, content, message):
     (folder / name).write_text(content)
     with pytest.raises(ResultError, match=message):
         PlanResult.read(folder)
+
+
+def test_flat_row_has_every_scalar(result):
+    row = result.flat_row()
+    assert row["peak_torque.ankle"] == result.metrics.peak_torque.ankle
+    assert row["landing.ankle_y"] == result.landing.ankle_y
+    assert row["method"] == "heuristic" and "problem" not in row
+    assert all(not isinstance(v, dict | list) for v in row.values())
+
+
+def test_standard_variants_apply_to_a_problem(result):
+    from jumpopt.variants import STANDARD_VARIANTS
+
+    problems = {v.name: v.apply(result.problem) for v in STANDARD_VARIANTS}
+    assert problems["heuristic"].adjust_com_y is False
+    assert problems["heuristic_adjusted"].adjust_com_y is True
+    assert problems["optimized"].method == "collocation"

@@ -1,0 +1,33 @@
+"""Named planner variants: the plans that a comparison or a sweep runs on one base problem.
+
+A variant is a name and a set of field-path overrides applied to the base problem
+(:func:`jumpopt.problem.with_overrides`), e.g. ``{"method": "collocation",
+"collocation.objective": "peak_torque"}``. The comparison harness and the sweeps both use them, so
+"the heuristic with the y_CoM adjustment" means the same thing everywhere.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .problem import JumpProblem, with_overrides
+from .validation import StrictModel
+
+
+class PlanVariant(StrictModel):
+    """One plan to run: ``name`` (unique, used in file and column names) and ``overrides``."""
+
+    name: str
+    overrides: dict[str, Any] = {}
+
+    def apply(self, base: JumpProblem) -> JumpProblem:
+        """The base problem with this variant's overrides, validated."""
+        return with_overrides(base, self.overrides, source=f"variant {self.name!r}")
+
+
+#: The paper's heuristic, the same with the y_CoM adjustment (eq. 23), and the optimizer.
+STANDARD_VARIANTS: tuple[PlanVariant, ...] = (
+    PlanVariant(name="heuristic", overrides={"method": "heuristic", "adjust_com_y": False}),
+    PlanVariant(name="heuristic_adjusted", overrides={"method": "heuristic", "adjust_com_y": True}),
+    PlanVariant(name="optimized", overrides={"method": "collocation"}),
+)
