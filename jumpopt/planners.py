@@ -40,7 +40,7 @@ class FunctionPlanner:
 
 
 def _collocation_planner() -> Planner:
-    from .collocation import CollocationPlanner  # imported on demand: builds NLPs
+    from .optimizer import CollocationPlanner  # imported on demand: builds NLPs
 
     return CollocationPlanner()
 

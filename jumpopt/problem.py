@@ -73,7 +73,7 @@ class DurationBounds(StrictModel):
     """Bounds of the optimizer's free push-off duration [s]."""
 
     min: Annotated[float, Field(gt=0)] = 0.05
-    max: Annotated[float, Field(gt=0)] = 1.0
+    max: Annotated[float, Field(gt=0)] = 0.5
 
     @model_validator(mode="after")
     def _ordered(self) -> DurationBounds:
@@ -99,12 +99,12 @@ class CollocationSettings(StrictModel):
 
     knots: Annotated[int, Field(ge=4, le=2000)] = 50
     scheme: Literal["trapezoidal", "hermite_simpson"] = "trapezoidal"
-    dynamics: Literal["inverse", "forward"] = "forward"
+    dynamics: Literal["inverse", "forward"] = "inverse"
     objective: str | dict[str, Annotated[float, Field(gt=0)]] = "torque_squared"
     duration: DurationBounds = DurationBounds()
     final_hip_angle: Literal["fixed", "free"] = "fixed"
     zmp_margin: Annotated[float, Field(ge=0)] = 0.01
-    torque_rate_limit: Annotated[float, Field(gt=0)] = 100.0
+    torque_rate_limit: Annotated[float, Field(gt=0)] = 30.0
     takeoff_momentum: float = 0.0
     solver: Literal["ipopt", "fatrop"] = "ipopt"
     jit: bool = False

@@ -28,6 +28,7 @@ from .trajectory import Trajectory
 
 TRAJECTORY_FILE = "trajectory.csv"
 SUMMARY_FILE = "summary.json"
+SOLUTION_FILE = "solution.json"
 
 
 @dataclass(frozen=True)
@@ -36,7 +37,8 @@ class PlanResult:
 
     ``success`` is False when a solver failed; the trajectory is then its last iterate and
     ``message`` says why. ``solver`` holds solver statistics (status, iterations, times),
-    ``details`` planner-specific data (e.g. the heuristic's CoM-law coefficients).
+    ``details`` planner-specific data (e.g. the heuristic's CoM-law coefficients), ``solution``
+    an optimizer's raw NLP solution (primal and dual, for warm starts; ``solution.json``).
     """
 
     method: str
@@ -49,6 +51,7 @@ class PlanResult:
     message: str = ""
     solver: dict[str, Any] = field(default_factory=dict)
     details: dict[str, Any] = field(default_factory=dict)
+    solution: dict[str, Any] | None = None
     version: str = __version__
 
     def summary(self) -> dict[str, Any]:
@@ -94,6 +97,8 @@ class PlanResult:
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
         write_text(folder / TRAJECTORY_FILE, self.trajectory.to_csv())
+        if self.solution is not None:
+            write_json(folder / SOLUTION_FILE, self.solution)
         write_json(folder / SUMMARY_FILE, self.summary())
         return folder
 
@@ -113,6 +118,7 @@ class PlanResult:
             raise ResultError(f"{summary_path}: not valid JSON ({exc})") from None
         trajectory = Trajectory.from_csv(trajectory_path.read_text(encoding="utf-8"),
                                          str(trajectory_path))
+        solution = _read_solution(folder / SOLUTION_FILE)
         try:
             problem = problem_from_data(summary["problem"], f"{summary_path}: problem")
             metrics = Metrics.from_dict(_nan_for_null(summary))
@@ -121,11 +127,23 @@ class PlanResult:
                        metrics=metrics, landing=landing, success=summary["success"],
                        status=summary["status"], message=summary["message"],
                        solver=summary.get("solver", {}), details=summary.get("details", {}),
-                       version=summary["jumpopt_version"])
+                       solution=solution, version=summary["jumpopt_version"])
         except ProblemError as exc:
             raise ResultError(str(exc)) from None
         except (KeyError, TypeError) as exc:
             raise ResultError(f"{summary_path}: missing or malformed entry {exc}") from None
+
+
+def _read_solution(path: Path) -> dict[str, Any] | None:
+    if not path.is_file():
+        return None
+    try:
+        solution = json.loads(path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ResultError(f"{path}: not valid JSON ({exc})") from None
+    if not isinstance(solution, dict) or not {"x", "lam_g", "lam_x", "structure"} <= set(solution):
+        raise ResultError(f"{path}: not an NLP solution (needs x, lam_g, lam_x, structure)")
+    return solution
 
 
 def _nan_for_null(summary: dict[str, Any]) -> dict[str, Any]:

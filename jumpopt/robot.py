@@ -216,79 +216,98 @@ def _cross(a: ca.SX, b: ca.SX) -> ca.SX:
 
 
 @dataclass(frozen=True)
-class _Mechanics:
-    """Symbolic mechanics of a chain in generalized coordinates Q (velocities dQ, accelerations ddQ)."""
+class _NewtonEuler:
+    """Outputs of the recursive Newton–Euler pass on the fixed-base chain."""
 
-    mass_matrix: ca.SX
-    coriolis_matrix: ca.SX
-    gravity: ca.SX
+    tau: ca.SX                  # joint torques (3)
+    force: ca.SX                # ground force on the robot, S0 (2)
+    moment: ca.SX               # ground moment about the toe
+    com_acceleration: ca.SX     # whole-body CoM acceleration (2)
+
+
+def _perp(u: ca.SX) -> ca.SX:
+    """u turned by +90° (the derivative of (cos a, sin a) with respect to a)."""
+    return ca.vertcat(-u[1], u[0])
+
+
+def _newton_euler(spec: RobotSpec, phi: ca.SX, q: ca.SX, qd: ca.SX, qdd: ca.SX) -> _NewtonEuler:
+    """Planar recursive Newton–Euler with the foot fixed on the plane.
+
+    Gravity enters as an upward acceleration g·e_x of the base, so each link's inertial force
+    m·(a + g·e_x) includes its weight. The backward pass accumulates, about each joint, the moment
+    needed to drive the links beyond it: at the actuated joints this is τ, and at the toe (the
+    root) the force and moment the ground must supply.
+    """
+    links = _link_list(spec)
+    relative = [-phi - math.pi / 2, ca.SX(math.pi / 2), q[0], q[1], q[2]]
+    rates = [ca.SX(0), ca.SX(0), qd[0], qd[1], qd[2]]
+    accelerations = [ca.SX(0), ca.SX(0), qdd[0], qdd[1], qdd[2]]
+    angle, omega, alpha = ca.SX(0), ca.SX(0), ca.SX(0)
+    origin, origin_acc = ca.SX.zeros(2), ca.vertcat(spec.gravity, 0)
+    frames = []
+    for link, rel, rate, acc in zip(links, relative, rates, accelerations, strict=True):
+        angle, omega, alpha = angle + rel, omega + rate, alpha + acc
+        axis = ca.vertcat(ca.cos(angle), ca.sin(angle))
+        normal = _perp(axis)
+        com_acc = origin_acc + link.com * (alpha * normal - omega**2 * axis)
+        frames.append((origin, origin + link.com * axis, com_acc, alpha))
+        origin = origin + link.length * axis
+        origin_acc = origin_acc + link.length * (alpha * normal - omega**2 * axis)
+    force, moment, distal_origin = ca.SX.zeros(2), ca.SX(0), origin
+    torques = []
+    for link, (joint, com, com_acc, alpha) in zip(reversed(links), reversed(frames), strict=True):
+        inertial = link.mass * com_acc
+        moment = (link.inertia * alpha + _cross(com - joint, inertial)
+                  + _cross(distal_origin - joint, force) + moment)
+        force = force + inertial
+        torques.append(moment)
+        distal_origin = joint
+    total = spec.total_mass
+    return _NewtonEuler(tau=ca.vertcat(*reversed(torques[:3])), force=force, moment=moment,
+                        com_acceleration=force / total - ca.vertcat(spec.gravity, 0))
+
+
+@dataclass(frozen=True)
+class _Mechanics:
+    """Energy, CoM and momentum of a chain in generalized coordinates Q (velocities dQ)."""
+
     kinetic: ca.SX
     potential: ca.SX
     com: ca.SX
     com_velocity: ca.SX
-    com_acceleration: ca.SX
     momentum: ca.SX           # about the whole-body CoM (eq. 6)
-    momentum_origin: ca.SX    # about the origin of S0
-    momentum_origin_rate: ca.SX
     inertia_com: ca.SX        # whole-body inertia about the CoM, I' = Σ(I_j + m_j|r_j|²)
 
 
-def _mechanics(spec: RobotSpec, chain: _Chain, Q: ca.SX, dQ: ca.SX, ddQ: ca.SX) -> _Mechanics:
+def _mechanics(spec: RobotSpec, chain: _Chain, Q: ca.SX, dQ: ca.SX) -> _Mechanics:
     links = _link_list(spec)
     masses = [link.mass for link in links]
-    total = sum(masses)
-    gravity = spec.gravity
-    com = sum((m * chain.coms[:, j] for j, m in enumerate(masses)), ca.SX.zeros(2)) / total
-
-    def rate(expr: ca.SX) -> ca.SX:
-        return ca.jtimes(expr, Q, dQ)
-
-    def accel(expr: ca.SX) -> ca.SX:
-        velocity = rate(expr)
-        return ca.jtimes(velocity, Q, dQ) + ca.jtimes(velocity, dQ, ddQ)
-
-    kinetic = ca.SX(0)
-    potential = ca.SX(0)
-    momentum = ca.SX(0)
-    momentum_origin = ca.SX(0)
-    momentum_origin_rate = ca.SX(0)
-    inertia_com = ca.SX(0)
-    com_velocity = rate(com)
+    com = sum((m * chain.coms[:, j] for j, m in enumerate(masses)), ca.SX.zeros(2)) / sum(masses)
+    com_velocity = ca.jtimes(com, Q, dQ)
+    kinetic, potential, momentum, inertia_com = ca.SX(0), ca.SX(0), ca.SX(0), ca.SX(0)
     for j, link in enumerate(links):
         position = chain.coms[:, j]
-        velocity = rate(position)
-        omega = rate(chain.angles[j])
+        velocity = ca.jtimes(position, Q, dQ)
+        omega = ca.jtimes(chain.angles[j], Q, dQ)
         offset = position - com
         kinetic += 0.5 * link.mass * ca.dot(velocity, velocity) + 0.5 * link.inertia * omega**2
-        potential += link.mass * gravity * position[0]
+        potential += link.mass * spec.gravity * position[0]
         momentum += link.mass * _cross(offset, velocity - com_velocity) + link.inertia * omega
-        momentum_origin += link.mass * _cross(position, velocity) + link.inertia * omega
-        momentum_origin_rate += (link.mass * _cross(position, accel(position))
-                                 + link.inertia * accel(chain.angles[j]))
         inertia_com += link.inertia + link.mass * ca.dot(offset, offset)
+    return _Mechanics(kinetic=kinetic, potential=potential, com=com, com_velocity=com_velocity,
+                      momentum=momentum, inertia_com=inertia_com)
 
-    mass_matrix = ca.hessian(kinetic, dQ)[0]
+
+def _christoffel(mass_matrix: ca.SX, Q: ca.SX, dQ: ca.SX) -> ca.SX:
+    """C(Q, dQ) from the Christoffel symbols ½(∂H_ij/∂q_k + ∂H_ik/∂q_j − ∂H_jk/∂q_i)·q̇_k."""
     n = Q.shape[0]
-    coriolis = ca.SX.zeros(n, n)
     dH = [ca.jacobian(mass_matrix[:, k], Q) for k in range(n)]   # dH[k][i, l] = ∂H_ik/∂Q_l
+    coriolis = ca.SX.zeros(n, n)
     for i in range(n):
-        for j in range(n):   # Christoffel symbols: ½(∂H_ij/∂q_k + ∂H_ik/∂q_j − ∂H_jk/∂q_i)·q̇_k
+        for j in range(n):
             coriolis[i, j] = sum(0.5 * (dH[j][i, k] + dH[k][i, j] - dH[k][j, i]) * dQ[k]
                                  for k in range(n))
-    return _Mechanics(
-        mass_matrix=ca.simplify(mass_matrix),
-        coriolis_matrix=coriolis,
-        gravity=ca.gradient(potential, Q),
-        kinetic=kinetic,
-        potential=potential,
-        com=com,
-        com_velocity=com_velocity,
-        com_acceleration=accel(com),
-        momentum=momentum,
-        momentum_origin=momentum_origin,
-        momentum_origin_rate=momentum_origin_rate,
-        inertia_com=inertia_com,
-    )
+    return coriolis
 
 
 # --------------------------------------------------------------------------------------------
@@ -344,12 +363,14 @@ class LegModel:
         q, qd, qdd = ca.SX.sym("q", 3), ca.SX.sym("qd", 3), ca.SX.sym("qdd", 3)
         tau, phi = ca.SX.sym("tau", 3), ca.SX.sym("phi")
         chain = _chain(self.spec, ca.SX.zeros(2), -phi - math.pi / 2, q)
-        mech = _mechanics(self.spec, chain, q, qd, qdd)
-        bias = ca.mtimes(mech.coriolis_matrix, qd)
-        torque = ca.mtimes(mech.mass_matrix, qdd) + bias + mech.gravity
-        total, gravity = self.total_mass, self.gravity
-        force = total * (mech.com_acceleration + ca.vertcat(gravity, 0))
-        moment = mech.momentum_origin_rate - total * gravity * mech.com[1]
+        mech = _mechanics(self.spec, chain, q, qd)
+        dynamics = _newton_euler(self.spec, phi, q, qd, qdd)
+        torque, force, moment = dynamics.tau, dynamics.force, dynamics.moment
+        mass_matrix = ca.jacobian(torque, qdd)            # τ is linear in q̈: exactly H(q)
+        at_rest = _newton_euler(self.spec, phi, q, ca.SX.zeros(3), ca.SX.zeros(3))
+        unaccelerated = _newton_euler(self.spec, phi, q, qd, ca.SX.zeros(3))
+        bias = unaccelerated.tau - at_rest.tau            # C(q, q̇)·q̇
+        gravity_torque = at_rest.tau                      # G(q)
         normal = force[0] * ca.cos(phi) - force[1] * ca.sin(phi)
         tangential = force[0] * ca.sin(phi) + force[1] * ca.cos(phi)
         zmp_y = -moment * ca.cos(phi) / normal
@@ -367,18 +388,18 @@ class LegModel:
                                ["q", "phi"], ["J"])
         self.com_velocity = fn("com_velocity", q_qd_phi, [mech.com_velocity],
                                ["q", "qd", "phi"], ["v"])
-        self.com_acceleration = fn("com_acceleration", full, [mech.com_acceleration],
+        self.com_acceleration = fn("com_acceleration", full, [dynamics.com_acceleration],
                                    ["q", "qd", "qdd", "phi"], ["a"])
-        self.mass_matrix = fn("mass_matrix", q_phi, [mech.mass_matrix], ["q", "phi"], ["H"])
-        self.coriolis_matrix = fn("coriolis_matrix", q_qd_phi, [mech.coriolis_matrix],
-                                  ["q", "qd", "phi"], ["C"])
+        self.mass_matrix = fn("mass_matrix", q_phi, [mass_matrix], ["q", "phi"], ["H"])
+        self.coriolis_matrix = fn("coriolis_matrix", q_qd_phi,
+                                  [_christoffel(mass_matrix, q, qd)], ["q", "qd", "phi"], ["C"])
         self.coriolis = fn("coriolis", q_qd_phi, [bias], ["q", "qd", "phi"], ["Cqd"])
-        self.gravity_torque = fn("gravity", q_phi, [mech.gravity], ["q", "phi"], ["G"])
+        self.gravity_torque = fn("gravity", q_phi, [gravity_torque], ["q", "phi"], ["G"])
         self.inverse_dynamics = fn("inverse_dynamics", full, [torque],
                                    ["q", "qd", "qdd", "phi"], ["tau"])
         self.forward_dynamics = fn(
             "forward_dynamics", [q, qd, tau, phi],
-            [ca.solve(mech.mass_matrix, tau - bias - mech.gravity)],
+            [ca.solve(mass_matrix, tau - unaccelerated.tau)],
             ["q", "qd", "tau", "phi"], ["qdd"])
         self.momentum = fn("momentum", q_qd_phi, [mech.momentum], ["q", "qd", "phi"], ["L"])
         self.inertia_com = fn("inertia_com", q_phi, [mech.inertia_com], ["q", "phi"], ["I"])
@@ -391,7 +412,7 @@ class LegModel:
                          ["q", "qd", "phi"], ["kinetic", "potential"])
         values = {
             "tau": torque, "com": mech.com, "com_velocity": mech.com_velocity,
-            "com_acceleration": mech.com_acceleration, "momentum": mech.momentum,
+            "com_acceleration": dynamics.com_acceleration, "momentum": mech.momentum,
             "inertia_com": mech.inertia_com, "ground_force": force, "ground_moment": moment,
             "grf_normal": normal, "grf_tangential": tangential, "zmp_y": zmp_y,
             "ankle": chain.joints[:, 2], "kinetic_energy": mech.kinetic,

@@ -1,0 +1,186 @@
+"""The collocation optimizer: constraints on the dense grid, convergence, agreement between
+schemes and dynamics forms, objectives, warm starts, failures as results, bad limits up front."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from jumpopt.cli import main
+from jumpopt.errors import ProblemError
+from jumpopt.heuristic import plan_heuristic
+from jumpopt.optimizer import CollocationPlanner
+from jumpopt.problem import with_overrides
+from jumpopt.reproduce import case_problem
+from jumpopt.result import PlanResult
+
+
+@pytest.fixture(scope="module")
+def planner():
+    return CollocationPlanner()
+
+
+def optimized(case: int = 3, **overrides):
+    return with_overrides(case_problem(case, "exact"), {"method": "collocation", **overrides})
+
+
+@pytest.fixture(scope="module")
+def flat(planner):
+    return planner.solve(optimized(3))
+
+
+@pytest.mark.parametrize("case", [1, 3, 5])
+def test_solution_meets_every_constraint_on_the_dense_grid(planner, model, case):
+    problem = optimized(case, **{"evaluation.samples": 1001})
+    result = planner.solve(problem)
+    assert result.success, result.message
+    m, tr, settings = result.metrics, result.trajectory, problem.collocation
+    assert abs(m.momentum_takeoff) <= 1e-6
+    assert m.takeoff_velocity["x"] == pytest.approx(problem.takeoff_velocity, abs=1e-6)
+    assert abs(m.takeoff_velocity["y"]) <= 1e-6
+    weight = model.total_mass * model.gravity
+    assert abs(tr.grf_normal[-1]) <= 1e-6 * weight and abs(tr.grf_tangential[-1]) <= 1e-6 * weight
+    assert m.zmp_margin >= settings.zmp_margin - 5e-4          # between knots, to the grid's error
+    assert m.friction_ratio_max <= problem.friction_coefficient + 1e-6
+    assert tr.grf_normal[:-1].min() >= -1e-6 * weight
+    for k, link in enumerate(problem.robot.links):
+        low, high = link.limits.position
+        assert low - 1e-9 <= tr.q[:, k].min() and tr.q[:, k].max() <= high + 1e-9
+        assert np.abs(tr.qd[:, k]).max() <= link.limits.velocity * (1 + 1e-3)
+        assert np.abs(tr.tau[:, k]).max() <= link.limits.torque * (1 + 1e-3)
+    knots = result.details["knots"]
+    steps = np.diff(knots["t"])
+    rates = np.abs(np.diff(np.asarray(knots["tau"]), axis=0)) / steps[:, None]
+    assert rates.max() <= settings.torque_rate_limit * (1 + 1e-6)
+    assert tr.q[0] == pytest.approx(plan_heuristic(case_problem(case)).trajectory.q[0], abs=1e-12)
+    assert np.abs(tr.qd[0]).max() == 0.0
+
+
+def test_refining_the_knots_changes_the_peaks_little(planner, flat):
+    fine = planner.solve(optimized(3, **{"collocation.knots": 100}))
+    assert fine.success
+    ratio = fine.metrics.max_abs_torque.to_array() / flat.metrics.max_abs_torque.to_array()
+    assert np.abs(ratio - 1).max() < 0.02
+
+
+def test_trapezoidal_and_hermite_simpson_agree(planner, flat):
+    hermite = planner.solve(optimized(3, **{"collocation.scheme": "hermite_simpson"}))
+    assert hermite.success
+    ratio = hermite.metrics.max_abs_torque.to_array() / flat.metrics.max_abs_torque.to_array()
+    assert np.abs(ratio - 1).max() < 0.02
+    assert hermite.metrics.takeoff_time == pytest.approx(flat.metrics.takeoff_time, rel=0.01)
+
+
+def test_forward_and_inverse_dynamics_give_the_same_optimum(planner, flat):
+    forward = planner.solve(optimized(3, **{"collocation.dynamics": "forward"}))
+    assert forward.success
+    assert forward.solver["objective"] == pytest.approx(flat.solver["objective"], rel=1e-6)
+    assert np.allclose(forward.trajectory.tau, flat.trajectory.tau, atol=1e-4)
+
+
+def test_peak_torque_objective_beats_the_heuristic_at_every_joint(planner):
+    """With a push-off of up to 1 s the min–max optimum is interior and every joint's peak is
+    below the heuristic's (with the default 0.5 s cap the hip is not: docs/optimizer.md)."""
+    problem = optimized(3, **{"collocation.objective": "peak_torque",
+                              "collocation.duration": {"min": 0.05, "max": 1.0}})
+    result = planner.solve(problem)
+    assert result.success
+    assert result.metrics.takeoff_time < 0.99
+    heuristic = plan_heuristic(case_problem(3)).metrics.max_abs_torque.to_array()
+    assert np.all(result.metrics.max_abs_torque.to_array() < heuristic)
+
+
+def test_objectives_order_as_expected(planner, flat):
+    fastest = planner.solve(optimized(3, **{"collocation.objective": "time"}))
+    mixed = planner.solve(optimized(3, **{"collocation.objective": {"torque_squared": 1.0,
+                                                                    "time": 1.0}}))
+    assert fastest.success and mixed.success
+    assert fastest.metrics.takeoff_time < mixed.metrics.takeoff_time < flat.metrics.takeoff_time
+    assert set(mixed.solver["objective_terms"]) == {"torque_squared", "time"}
+    assert mixed.solver["objective_terms"]["time"] == pytest.approx(mixed.metrics.takeoff_time)
+    # the effort optimum has the least effort of the three
+    effort = {name: r.solver.get("objective_terms", {}).get("torque_squared")
+              for name, r in (("flat", flat), ("mixed", mixed))}
+    assert effort["flat"] < effort["mixed"]
+
+
+def test_warm_start_at_a_neighbouring_tilt_takes_fewer_iterations(planner, flat):
+    neighbour = optimized(3, tilt="1 deg")
+    cold = planner.solve(neighbour)
+    warm = planner.solve(neighbour, warm_start=flat)
+    assert cold.success and warm.success
+    assert warm.solver["warm_start"] and not cold.solver["warm_start"]
+    assert warm.solver["iterations"] < cold.solver["iterations"]
+    assert warm.solver["objective"] == pytest.approx(cold.solver["objective"], rel=1e-5)
+
+
+def test_warm_start_from_a_saved_result(planner, flat, tmp_path):
+    flat.write(tmp_path / "flat")
+    back = PlanResult.read(tmp_path / "flat")
+    assert back.solution["x"] == flat.solution["x"]
+    warm = planner.solve(optimized(3, tilt="-1 deg"), warm_start=back)
+    assert warm.success and warm.solver["warm_start"]
+
+
+def test_a_torque_limit_below_what_the_jump_needs_is_a_failed_result(planner, tmp_path, capsys):
+    limits = {f"robot.links[{k}].limits.torque": 1.0 for k in range(3)}
+    problem = optimized(3, takeoff_velocity=1.0, **limits)
+    result = planner.solve(problem)
+    assert not result.success and result.status == "failed"
+    assert "relaxing torque_limit makes it solvable" in result.message
+    assert "torque_limit knee" in result.message
+    result.write(tmp_path / "failed")          # the last iterate is kept, as a result
+    assert PlanResult.read(tmp_path / "failed").success is False
+    # the CLI exits 1 with that message
+    path = tmp_path / "infeasible.yaml"
+    import yaml
+
+    data = problem.to_data()
+    path.write_text(yaml.safe_dump(data))
+    assert main(["solve", str(path), "--out", str(tmp_path / "cli")]) == 1
+    assert "torque_limit" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("overrides, message", [
+    ({"robot.links[1].limits.torque": 0.5},
+     r"robot\.links\[1\]\.limits\.torque: 0\.5 N·m is below the static torque 0\.84"),
+    ({"friction_coefficient": 0.1, "tilt": "pi/18"},
+     r"friction_coefficient: μ = 0\.1 is below tan\|φ\| = 0\.176"),
+    ({"robot.links[2].limits.position": ["0 deg", "40 deg"]},
+     r"robot\.links\[2\]\.limits\.position: the start posture's hip angle"),
+    ({"collocation.zmp_margin": 0.06},
+     r"collocation\.zmp_margin: 0\.06 m is not met by the start posture"),
+])
+def test_contradictory_limits_are_caught_before_solving(planner, overrides, message):
+    with pytest.raises(ProblemError, match=message):
+        planner.solve(optimized(3, **overrides))
+
+
+def test_actuator_envelope_is_respected(planner):
+    envelope = {f"robot.links[{k}].actuator": {"stall_torque": 2.5, "no_load_speed": 15.0}
+                for k in range(3)}
+    result = planner.solve(optimized(3, **envelope))
+    assert result.success
+    knots = result.details["knots"]
+    tau, qd = np.abs(np.asarray(knots["tau"])), np.abs(np.asarray(knots["qd"]))
+    assert np.all(tau <= 2.5 * (1 - qd / 15.0) + 1e-6)
+
+
+def test_paper_sampling_of_an_optimized_plan(planner):
+    result = planner.solve(optimized(3, **{"evaluation.mode": "paper"}))
+    assert result.success and len(result.trajectory) == 30
+    assert result.metrics.takeoff_time > 0 and math.isfinite(result.metrics.zmp_margin_paper)
+
+
+def test_interpreted_fallback_without_a_compiler(planner, flat, monkeypatch, tmp_path):
+    import jumpopt.jit as jit
+
+    monkeypatch.setattr(jit.shutil, "which", lambda name: None)
+    monkeypatch.delenv("CC", raising=False)
+    monkeypatch.setenv(jit.CACHE_VARIABLE, str(tmp_path))
+    with pytest.warns(UserWarning, match="no C compiler found"):
+        result = CollocationPlanner().solve(optimized(3, **{"collocation.jit": True}))
+    assert result.success
+    assert result.solver["objective"] == pytest.approx(flat.solver["objective"], rel=1e-8)
