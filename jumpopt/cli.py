@@ -18,9 +18,13 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 
 def _solve(args: argparse.Namespace) -> int:
-    from .planners import solve
+    from .planners import make_planner
+    from .problem import load_problem, with_overrides
 
-    result = solve(Path(args.problem))
+    problem = load_problem(Path(args.problem))
+    if args.verbose:
+        problem = with_overrides(problem, {"collocation.verbose": True}, str(args.problem))
+    result = make_planner(problem.method).solve(problem)
     result.write(args.out)
     metrics = result.metrics
     print(f"{result.method}: {result.status}; take-off {metrics.takeoff_time:.6f} s, "
@@ -53,6 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
     solve = commands.add_parser("solve", help="plan one problem file and write its result folder")
     solve.add_argument("problem", help="problem YAML file")
     solve.add_argument("--out", required=True, help="result folder to write")
+    solve.add_argument("--verbose", action="store_true", help="show the NLP solver's output")
     solve.set_defaults(run=_solve)
 
     reproduce = commands.add_parser("reproduce", help="reproduce the paper's Tables II-IV")

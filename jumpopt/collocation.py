@@ -78,6 +78,90 @@ class Structure:
         return hashlib.sha256(json.dumps(asdict(self), sort_keys=True).encode()).hexdigest()[:16]
 
 
+#: The ground constraints of every path point, in the rows of the point function's ``ground``
+#: output, with their bounds: N ≥ 0; F_t − μN ≤ 0; −F_t − μN ≤ 0; M − a·N ≥ 0 (ZMP off the toe by
+#: the margin); b·N − M ≥ 0 (ZMP off the heel by the margin).
+GROUND_CONSTRAINTS = {"normal_force": (0.0, math.inf), "friction_up": (-math.inf, 0.0),
+                      "friction_down": (-math.inf, 0.0), "zmp_toe": (0.0, math.inf),
+                      "zmp_heel": (0.0, math.inf)}
+
+
+def point_function(model: LegModel, parameters: Layout, inverse: bool) -> ca.Function:
+    """(q, q̇, u, p) → q̈, τ, ground terms (5), actuator terms (12), |τ|², smoothed |τ·q̇|, residual.
+
+    u = τ (forward form: q̈ = H⁻¹(τ − C·q̇ − G)) or [q̈; τ] (inverse form, with the residual
+    H·q̈ + C·q̇ + G − τ). The ground terms are those of :data:`GROUND_CONSTRAINTS`, the CoP bounds
+    multiplied out so that they stay defined as N → 0: with σ = M_toe/N the CoP's distance from
+    the toe along the sole and m the horizontal margin, a = m/cos φ ≤ σ ≤ l_foot − m/cos φ = b.
+    The actuator terms are ±τ ± (τ_stall/ω_0)·q̇ − τ_stall ≤ 0 (the torque–speed envelope).
+    """
+    q, qd = ca.SX.sym("q", 3), ca.SX.sym("qd", 3)
+    u = ca.SX.sym("u", 6 if inverse else 3)
+    p = ca.SX.sym("p", parameters.size)
+    par = parameters.symbolic(p)
+    phi = par["tilt"]
+    if inverse:
+        qdd, tau = u[:3], u[3:]
+        residual = model.inverse_dynamics(q, qd, qdd, phi) - tau
+    else:
+        tau = u
+        qdd = model.forward_dynamics(q, qd, tau, phi)
+        residual = ca.SX.zeros(0, 1)
+    normal, tangential = model.ground_reaction(q, qd, qdd, phi)
+    _, moment = model.ground_wrench(q, qd, qdd, phi)
+    mu, margin = par["friction"], par["zmp_margin"]
+    toe_offset = margin / ca.cos(phi)
+    heel_offset = model.foot_length - margin / ca.cos(phi)
+    ground = ca.vertcat(normal, tangential - mu * normal, -tangential - mu * normal,
+                        moment - toe_offset * normal, heel_offset * normal - moment)
+    slope = par["stall_torque"] / par["no_load_speed"]
+    actuator = ca.vertcat(*[sign_tau * tau + sign_qd * slope * qd - par["stall_torque"]
+                            for sign_tau in (1, -1) for sign_qd in (1, -1)])
+    power = ca.sum1(ca.sqrt((tau * qd) ** 2 + ENERGY_SMOOTHING**2) - ENERGY_SMOOTHING)
+    return ca.Function("point", [q, qd, u, p],
+                       [qdd, tau, ground, actuator, ca.sumsqr(tau), power, residual],
+                       ["q", "qd", "u", "p"],
+                       ["qdd", "tau", "ground", "actuator", "tau2", "power", "residual"])
+
+
+def takeoff_residuals(model: LegModel, q, qd, qdd, par) -> dict[str, ca.MX]:
+    """The take-off equalities at the last knot: zero ground force and moment, the CoM velocity,
+    the angular momentum about the CoM."""
+    phi = par["tilt"]
+    force, moment = model.ground_wrench(q, qd, qdd, phi)
+    velocity = model.com_velocity(q, qd, phi)
+    return {
+        "takeoff_force": force,
+        "takeoff_moment": moment,
+        "takeoff_velocity": velocity - ca.vertcat(par["takeoff_velocity"],
+                                                  par["takeoff_velocity_y"]),
+        "takeoff_momentum": model.momentum(q, qd, phi) - par["takeoff_momentum"],
+    }
+
+
+def constraint_scales(model: LegModel, knots: int) -> dict[str, float]:
+    """Characteristic size of each constraint group (the solver sees the value divided by it).
+
+    Defects are measured against the change over one step of a 0.2 s push-off; forces against
+    the body weight, moments against weight × foot length, torques in N·m.
+    """
+    step = REFERENCE_DURATION / (knots - 1)
+    weight = model.total_mass * model.gravity
+    moment = weight * model.foot_length
+    return {
+        "midpoint_q": step * SCALES["qd"], "midpoint_qd": step * SCALES["qdd"],
+        "collocation_q": step * SCALES["qd"], "collocation_qd": step * SCALES["qdd"],
+        "collocation_qdd": step * SCALES["qdd"], "collocation_tau": 0.1,
+        "collocation_duration": SCALES["duration"], "collocation_peak": 1.0,
+        "inverse_dynamics": 1.0, "start_equilibrium": 1.0,
+        "normal_force": weight, "friction_up": weight, "friction_down": weight,
+        "zmp_toe": moment, "zmp_heel": moment, "actuator": 1.0,
+        "torque_rate_up": 0.1, "torque_rate_down": 0.1,
+        "takeoff_force": weight, "takeoff_moment": moment, "takeoff_velocity": 1.0,
+        "takeoff_momentum": 0.01, "peak_torque_up": 1.0, "peak_torque_down": 1.0,
+    }
+
+
 def parameter_layout(terms: tuple[str, ...]) -> Layout:
     """Layout of the NLP parameter vector (physical units, no scaling)."""
     layout = Layout()
@@ -110,9 +194,9 @@ class CollocationNLP:
         p = ca.MX.sym("p", self.parameters.size)
         self._x, self._p = x, p
         v, par = self.variables.symbolic(x), self.parameters.symbolic(p)
-        self._point = self._point_function()
+        self._point = point_function(model, self.parameters, self.inverse)
         groups, lower, upper = self._constraints(v, par)
-        scales = self._constraint_scales()
+        scales = constraint_scales(model, structure.knots)
         self.constraints = Layout()
         for name, expr in groups.items():
             self.constraints.add(name, expr.shape[0], expr.shape[1], scales[name.removesuffix("_mid")])
@@ -148,41 +232,6 @@ class CollocationNLP:
             layout.add("peak", 3, 1, SCALES["peak"])
         return layout
 
-    # -- per-point physics -----------------------------------------------------------------
-    def _point_function(self) -> ca.Function:
-        """(q, q̇, u, p) → q̈, τ, ground terms (5), actuator terms (12), |τ|² and smoothed power.
-
-        u = τ (forward form) or [q̈; τ] (inverse form, with the residual H·q̈ + C·q̇ + G − τ).
-        """
-        model = self.model
-        q, qd = ca.SX.sym("q", 3), ca.SX.sym("qd", 3)
-        u = ca.SX.sym("u", 6 if self.inverse else 3)
-        p = ca.SX.sym("p", self.parameters.size)
-        par = self.parameters.symbolic(p)
-        phi = par["tilt"]
-        if self.inverse:
-            qdd, tau = u[:3], u[3:]
-            residual = model.inverse_dynamics(q, qd, qdd, phi) - tau
-        else:
-            tau = u
-            qdd = model.forward_dynamics(q, qd, tau, phi)
-            residual = ca.SX.zeros(0, 1)
-        normal, tangential = model.ground_reaction(q, qd, qdd, phi)
-        _, moment = model.ground_wrench(q, qd, qdd, phi)
-        mu, margin = par["friction"], par["zmp_margin"]
-        toe_offset = margin / ca.cos(phi)                      # σ bounds along the sole
-        heel_offset = model.foot_length - margin / ca.cos(phi)
-        ground = ca.vertcat(normal, tangential - mu * normal, -tangential - mu * normal,
-                            moment - toe_offset * normal, heel_offset * normal - moment)
-        slope = par["stall_torque"] / par["no_load_speed"]
-        actuator = ca.vertcat(*[sign_tau * tau + sign_qd * slope * qd - par["stall_torque"]
-                                for sign_tau in (1, -1) for sign_qd in (1, -1)])
-        power = ca.sum1(ca.sqrt((tau * qd) ** 2 + ENERGY_SMOOTHING**2) - ENERGY_SMOOTHING)
-        return ca.Function("point", [q, qd, u, p],
-                           [qdd, tau, ground, actuator, ca.sumsqr(tau), power, residual],
-                           ["q", "qd", "u", "p"],
-                           ["qdd", "tau", "ground", "actuator", "tau2", "power", "residual"])
-
     def _evaluate_points(self, q, qd, qdd, tau, p):
         """Map the point function over columns; returns its outputs as matrices."""
         count = q.shape[1]
@@ -190,27 +239,6 @@ class CollocationNLP:
         return self._point.map(count)(q, qd, u, ca.repmat(p, 1, count))
 
     # -- constraints --------------------------------------------------------------------------
-    def _constraint_scales(self) -> dict[str, float]:
-        """Characteristic size of each constraint group (its value is divided by it).
-
-        Defects are measured against the change over one step of a 0.2 s push-off; forces against
-        the body weight, moments against weight × foot length, torques in N·m.
-        """
-        n = self.structure.knots
-        step = REFERENCE_DURATION / (n - 1)
-        weight = self.model.total_mass * self.model.gravity
-        moment = weight * self.model.foot_length
-        return {
-            "midpoint_q": step * SCALES["qd"], "midpoint_qd": step * SCALES["qdd"],
-            "collocation_q": step * SCALES["qd"], "collocation_qd": step * SCALES["qdd"],
-            "inverse_dynamics": 1.0, "start_equilibrium": 1.0,
-            "normal_force": weight, "friction_up": weight, "friction_down": weight,
-            "zmp_toe": moment, "zmp_heel": moment, "actuator": 1.0,
-            "torque_rate_up": 0.1, "torque_rate_down": 0.1,
-            "takeoff_force": weight, "takeoff_moment": moment, "takeoff_velocity": 1.0,
-            "takeoff_momentum": 0.01, "peak_torque_up": 1.0, "peak_torque_down": 1.0,
-        }
-
     def _constraints(self, v, par):
         n = self.structure.knots
         h = v["duration"] / (n - 1)
@@ -249,14 +277,10 @@ class CollocationNLP:
             add("inverse_dynamics", knot[6], 0.0, 0.0)
             if self.hermite:
                 add("inverse_dynamics_mid", mid[6], 0.0, 0.0)
-        phi = par["tilt"]
-        add("start_equilibrium", tau[:, 0] - model.gravity_torque(q[:, 0], phi), 0.0, 0.0)
-        ground_names = ("normal_force", "friction_up", "friction_down", "zmp_toe", "zmp_heel")
-        ground_bounds = ((0.0, math.inf), (-math.inf, 0.0), (-math.inf, 0.0), (0.0, math.inf),
-                         (0.0, math.inf))
+        add("start_equilibrium", tau[:, 0] - model.gravity_torque(q[:, 0], par["tilt"]), 0.0, 0.0)
         point_sets = [("", knot[2][:, :n - 1])] + ([("_mid", mid[2])] if self.hermite else [])
         for suffix, ground in point_sets:
-            for row, (name, (low, high)) in enumerate(zip(ground_names, ground_bounds, strict=True)):
+            for row, (name, (low, high)) in enumerate(GROUND_CONSTRAINTS.items()):
                 add(name + suffix, ground[row, :], low, high)
         if self.structure.actuated:
             add("actuator", knot[3], -math.inf, 0.0)
@@ -273,14 +297,9 @@ class CollocationNLP:
         add("torque_rate_up", change - rate * dt, -math.inf, 0.0)
         add("torque_rate_down", -change - rate * dt, -math.inf, 0.0)
         last = n - 1
-        force, moment = model.ground_wrench(q[:, last], qd[:, last], qdd[:, last], phi)
-        com_velocity = model.com_velocity(q[:, last], qd[:, last], phi)
-        add("takeoff_force", force, 0.0, 0.0)
-        add("takeoff_moment", moment, 0.0, 0.0)
-        add("takeoff_velocity", com_velocity - ca.vertcat(par["takeoff_velocity"],
-                                                           par["takeoff_velocity_y"]), 0.0, 0.0)
-        add("takeoff_momentum", model.momentum(q[:, last], qd[:, last], phi)
-            - par["takeoff_momentum"], 0.0, 0.0)
+        for name, expr in takeoff_residuals(model, q[:, last], qd[:, last], qdd[:, last],
+                                            par).items():
+            add(name, expr, 0.0, 0.0)
         if "peak" in v:
             every = ca.horzcat(tau, tau_mid) if self.hermite else tau
             slack = ca.repmat(v["peak"], 1, every.shape[1])
@@ -325,6 +344,10 @@ class CollocationNLP:
         if self.hermite:
             out.update({"qdd_mid": values[2], "tau_mid": values[3]})
         return out
+
+    def complete_guess(self, values: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """A guess given at the knots (and midpoints) needs nothing more in this form."""
+        return values
 
     def nlp(self) -> dict[str, ca.MX]:
         return {"x": self._x, "p": self._p, "f": self.f, "g": self.g}

@@ -59,26 +59,35 @@ class Layout:
         self.size += rows * columns
         return self._register(name, indices, scale)
 
-    def add_stages(self, specs: list[tuple[str, int, int, float]]) -> None:
-        """Append blocks ``(name, rows, columns, scale)`` interleaved column by column."""
-        positions = {name: np.empty((rows, columns), dtype=int) for name, rows, columns, _ in specs}
-        for column in range(max(columns for _, _, columns, _ in specs)):
-            for name, rows, columns, _ in specs:
-                if column < columns:
-                    positions[name][:, column] = self.size + np.arange(rows)
+    def add_stages(self, specs: list[tuple]) -> None:
+        """Append blocks interleaved stage by stage (column by column).
+
+        Each spec is ``(name, rows, columns, scale)`` or ``(name, rows, columns, scale, first)``:
+        the block occupies stages ``first`` … ``first + columns − 1``; within a stage, blocks come
+        in the order of ``specs``.
+        """
+        specs = [tuple(spec) + (0,) * (5 - len(spec)) for spec in specs]
+        positions = {name: np.empty((rows, columns), dtype=int)
+                     for name, rows, columns, _, _ in specs}
+        for stage in range(max(first + columns for _, _, columns, _, first in specs)):
+            for name, rows, columns, _, first in specs:
+                if first <= stage < first + columns:
+                    positions[name][:, stage - first] = self.size + np.arange(rows)
                     self.size += rows
-        for name, _, _, scale in specs:
+        for name, _, _, scale, _ in specs:
             self._register(name, positions[name], scale)
 
     def __contains__(self, name: str) -> bool:
         return name in self.blocks
 
-    def symbolic(self, vector: ca.MX) -> dict[str, ca.MX]:
-        """Blocks of a symbolic flat vector, in physical units, each rows×columns."""
+    def symbolic(self, vector: ca.MX, scaled: bool = True) -> dict[str, ca.MX]:
+        """Blocks of a symbolic flat vector, each rows×columns: in physical units, or as the
+        solver sees them (``scaled=False``)."""
         out = {}
         for name, b in self.blocks.items():
             flat = vector[ca.DM(b.indices.T.ravel().tolist())]   # column by column
-            out[name] = ca.reshape(flat, b.rows, b.columns) * b.scale
+            block = ca.reshape(flat, b.rows, b.columns)
+            out[name] = block * b.scale if scaled else block
         return out
 
     def unpack(self, vector: np.ndarray) -> dict[str, np.ndarray]:

@@ -30,14 +30,16 @@ from .metrics import PAPER_MARGIN_FRACTION, evaluate_samples, summarize
 from .problem import JumpProblem
 from .result import PlanResult
 from .robot import JOINTS, LegModel, leg_model
+from .stagewise import StagewiseNLP
 
 #: IPOPT settings of a warm start (primal and dual from a neighbouring solution).
 WARM_START_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-6,
                       "warm_start_bound_push": 1e-9, "warm_start_bound_frac": 1e-9,
                       "warm_start_slack_bound_push": 1e-9, "warm_start_slack_bound_frac": 1e-9,
                       "warm_start_mult_bound_push": 1e-9}
-#: IPOPT settings of a cold start (halves the iterations of the default monotone strategy here).
-COLD_START_OPTIONS = {"mu_strategy": "adaptive"}
+#: IPOPT settings of a cold start (measured: ~14 iterations on the paper cases against ~40 with the
+#: defaults; benchmarks/bench_collocation.py).
+COLD_START_OPTIONS = {"mu_strategy": "adaptive", "bound_mult_init_method": "mu-based"}
 #: Statuses CasADi reports for a converged IPOPT or FATROP solve.
 _CONVERGED = {"Solve_Succeeded", "Solved_To_Acceptable_Level", "Success"}
 #: Constraint groups a failure report names, with the limit family that relaxing would address.
@@ -69,8 +71,22 @@ class CollocationPlanner:
         """The built NLP of ``problem``'s structure (built on first use)."""
         structure = Structure.of(problem)
         if structure not in self._nlps:
-            self._nlps[structure] = CollocationNLP(leg_model(problem.robot), structure)
+            model = leg_model(problem.robot)
+            if structure.solver == "fatrop":
+                settings = problem.collocation
+                if (settings.scheme, settings.dynamics) != ("trapezoidal", "inverse"):
+                    raise ProblemError(
+                        "collocation.solver: fatrop solves the stage-wise form of the trapezoidal, "
+                        f"inverse-dynamics NLP; got scheme {settings.scheme!r}, dynamics "
+                        f"{settings.dynamics!r}")
+                self._nlps[structure] = StagewiseNLP(model, structure)
+            else:
+                self._nlps[structure] = CollocationNLP(model, structure)
         return self._nlps[structure]
+
+    def prepare(self, problem: JumpProblem, warm: bool = False) -> None:
+        """Build (or load) everything ``problem`` needs, without solving it."""
+        self._solver(problem, warm)
 
     def _solver(self, problem: JumpProblem, warm: bool) -> ca.Function:
         nlp = self.nlp(problem)
@@ -85,8 +101,10 @@ class CollocationPlanner:
                 except CompilerUnavailable as exc:
                     warnings.warn(f"{exc}; using interpreted evaluation", stacklevel=2)
             if solver is None:
-                solver = ca.nlpsol("collocation", settings.solver, nlp.nlp(),
-                                   {**options, "expand": True})
+                extra = {"expand": True}
+                if settings.solver == "fatrop":
+                    extra.update(structure_detection="auto", equality=nlp.equality)
+                solver = ca.nlpsol("collocation", settings.solver, nlp.nlp(), {**options, **extra})
             self._solvers[key] = solver
         return self._solvers[key]
 
@@ -128,11 +146,14 @@ class CollocationPlanner:
             arguments.update(lam_g0=duals[0], lam_x0=duals[1])
         raw = solver(**arguments)
         stats = dict(solver.stats())
-        status = str(stats.get("return_status", "unknown"))
+        status = stats.get("return_status", "unknown")
+        if not isinstance(status, str):            # FATROP reports an integer flag
+            status = f"{problem.collocation.solver} return flag {status}"
         x = np.asarray(raw["x"]).ravel()
         violation = _max_violation(nlp, x, params, lbx, ubx)[0]
-        success = bool(stats.get("success", False)) and status in _CONVERGED \
-            and violation <= 1e-5 * (1 + problem.collocation.tolerance * 1e3)
+        converged = stats.get("unified_return_status") == "SOLVER_RET_SUCCESS" \
+            or status in _CONVERGED
+        success = bool(stats.get("success", False)) and converged and violation <= 1e-5
         return SolveOutcome(x=x, lam_g=np.asarray(raw["lam_g"]).ravel(),
                             lam_x=np.asarray(raw["lam_x"]).ravel(), status=status,
                             success=success, stats=stats)
@@ -159,7 +180,7 @@ class CollocationPlanner:
 def _solver_options(problem: JumpProblem, warm: bool) -> dict[str, Any]:
     settings = problem.collocation
     if settings.solver == "fatrop":
-        return {"print_time": False, "structure_detection": "auto", "error_on_fail": False,
+        return {"print_time": False, "error_on_fail": False,
                 "fatrop": {"print_level": 10 if settings.verbose else 0,
                            "max_iter": settings.max_iterations, "tol": settings.tolerance}}
     ipopt = {"print_level": 5 if settings.verbose else 0, "sb": "yes",
@@ -366,7 +387,7 @@ def heuristic_guess(nlp: CollocationNLP, plan: HeuristicPlan) -> np.ndarray:
             values["qdd" + suffix] = qdd.T
     if "peak" in nlp.variables:
         values["peak"] = np.abs(values["tau"]).max(axis=1, keepdims=True)
-    return nlp.variables.pack(values)
+    return nlp.variables.pack(nlp.complete_guess(values))
 
 
 def _resample_result(nlp: CollocationNLP, result: PlanResult) -> np.ndarray:
@@ -385,7 +406,7 @@ def _resample_result(nlp: CollocationNLP, result: PlanResult) -> np.ndarray:
             values[name + suffix] = np.vstack([np.interp(t, tr.t, array[:, j]) for j in range(3)])
     if "peak" in nlp.variables:
         values["peak"] = np.abs(values["tau"]).max(axis=1, keepdims=True)
-    return nlp.variables.pack(values)
+    return nlp.variables.pack(nlp.complete_guess(values))
 
 
 def _solver_statistics(outcome: SolveOutcome, objective_terms: dict[str, float], elapsed: float,
@@ -393,7 +414,7 @@ def _solver_statistics(outcome: SolveOutcome, objective_terms: dict[str, float],
     stats = outcome.stats
     evaluations = sum(float(value) for key, value in stats.items()
                       if key.startswith("t_wall_nlp_") or key.startswith("t_wall_callback"))
-    total = float(stats.get("t_wall_total", elapsed))
+    total = float(stats.get("t_wall_total", stats.get("fatrop", {}).get("time_total", elapsed)))
     return {
         "status": outcome.status, "success": outcome.success,
         "iterations": int(stats.get("iter_count", -1)),

@@ -184,3 +184,36 @@ def test_interpreted_fallback_without_a_compiler(planner, flat, monkeypatch, tmp
         result = CollocationPlanner().solve(optimized(3, **{"collocation.jit": True}))
     assert result.success
     assert result.solver["objective"] == pytest.approx(flat.solver["objective"], rel=1e-8)
+
+
+def test_fatrop_solves_the_same_nlp(planner, flat):
+    """FATROP solves the stage-wise form of the trapezoidal, inverse-dynamics NLP."""
+    result = planner.solve(optimized(3, **{"collocation.solver": "fatrop"}))
+    assert result.success, result.message
+    assert result.solver["objective"] == pytest.approx(flat.solver["objective"], rel=1e-5)
+    assert np.abs(result.trajectory.tau - flat.trajectory.tau).max() < 1e-3
+    assert abs(result.metrics.momentum_takeoff) <= 1e-6
+    peak = planner.solve(optimized(3, **{"collocation.solver": "fatrop",
+                                         "collocation.objective": "peak_torque"}))
+    reference = planner.solve(optimized(3, **{"collocation.objective": "peak_torque"}))
+    assert peak.success
+    assert peak.solver["objective"] == pytest.approx(reference.solver["objective"], rel=1e-4)
+
+
+def test_fatrop_refuses_what_it_cannot_order_stage_wise(planner):
+    with pytest.raises(ProblemError, match="collocation.solver: fatrop solves the stage-wise form"):
+        planner.solve(optimized(3, **{"collocation.solver": "fatrop",
+                                      "collocation.scheme": "hermite_simpson"}))
+
+
+def test_optimized_problem_files_are_the_paper_cases():
+    from conftest import PROBLEMS
+    from jumpopt.problem import load_problem
+
+    for case in range(1, 11):
+        problem = load_problem(PROBLEMS / "optimized" / f"case{case:02d}.yaml")
+        paper = case_problem(case, "exact")
+        assert problem.method == "collocation"
+        for field in ("tilt", "takeoff_velocity", "initial_hip_angle", "final_hip_angle", "com_y",
+                      "adjust_com_y", "robot"):
+            assert getattr(problem, field) == getattr(paper, field), (case, field)
