@@ -230,20 +230,25 @@ def _perp(u: ca.SX) -> ca.SX:
     return ca.vertcat(-u[1], u[0])
 
 
-def _newton_euler(spec: RobotSpec, phi: ca.SX, q: ca.SX, qd: ca.SX, qdd: ca.SX) -> _NewtonEuler:
-    """Planar recursive Newton–Euler with the foot fixed on the plane.
+def _newton_euler(spec: RobotSpec, base: ca.SX, base_rate: ca.SX, base_accel: ca.SX, q: ca.SX,
+                  qd: ca.SX, qdd: ca.SX) -> _NewtonEuler:
+    """Planar recursive Newton–Euler pass from the toe.
 
-    Gravity enters as an upward acceleration g·e_x of the base, so each link's inertial force
-    m·(a + g·e_x) includes its weight. The backward pass accumulates, about each joint, the moment
-    needed to drive the links beyond it: at the actuated joints this is τ, and at the toe (the
-    root) the force and moment the ground must supply.
+    ``base`` = (x0, y0, θ1): the toe's position and the sole's absolute angle, with their rates
+    and accelerations (all zero, θ1 = −φ − π/2, for the foot fixed on the plane). Gravity enters as
+    an upward acceleration g·e_x of the base, so each link's inertial force m·(a + g·e_x) includes
+    its weight. The backward pass accumulates, about each joint, the moment needed to drive the
+    links beyond it: at the actuated joints this is τ; at the toe, the force and the moment that
+    must act on the foot (the ground reaction in stance; the generalized forces of the base
+    coordinates, zero in flight).
     """
     links = _link_list(spec)
-    relative = [-phi - math.pi / 2, ca.SX(math.pi / 2), q[0], q[1], q[2]]
-    rates = [ca.SX(0), ca.SX(0), qd[0], qd[1], qd[2]]
-    accelerations = [ca.SX(0), ca.SX(0), qdd[0], qdd[1], qdd[2]]
+    relative = [base[2], ca.SX(math.pi / 2), q[0], q[1], q[2]]
+    rates = [base_rate[2], ca.SX(0), qd[0], qd[1], qd[2]]
+    accelerations = [base_accel[2], ca.SX(0), qdd[0], qdd[1], qdd[2]]
     angle, omega, alpha = ca.SX(0), ca.SX(0), ca.SX(0)
-    origin, origin_acc = ca.SX.zeros(2), ca.vertcat(spec.gravity, 0)
+    origin = base[:2]
+    origin_acc = base_accel[:2] + ca.vertcat(spec.gravity, 0)
     frames = []
     for link, rel, rate, acc in zip(links, relative, rates, accelerations, strict=True):
         angle, omega, alpha = angle + rel, omega + rate, alpha + acc
@@ -364,11 +369,12 @@ class LegModel:
         tau, phi = ca.SX.sym("tau", 3), ca.SX.sym("phi")
         chain = _chain(self.spec, ca.SX.zeros(2), -phi - math.pi / 2, q)
         mech = _mechanics(self.spec, chain, q, qd)
-        dynamics = _newton_euler(self.spec, phi, q, qd, qdd)
+        foot, still = ca.vertcat(0, 0, -phi - math.pi / 2), ca.SX.zeros(3)
+        dynamics = _newton_euler(self.spec, foot, still, still, q, qd, qdd)
         torque, force, moment = dynamics.tau, dynamics.force, dynamics.moment
         mass_matrix = ca.jacobian(torque, qdd)            # τ is linear in q̈: exactly H(q)
-        at_rest = _newton_euler(self.spec, phi, q, ca.SX.zeros(3), ca.SX.zeros(3))
-        unaccelerated = _newton_euler(self.spec, phi, q, qd, ca.SX.zeros(3))
+        at_rest = _newton_euler(self.spec, foot, still, still, q, still, still)
+        unaccelerated = _newton_euler(self.spec, foot, still, still, q, qd, still)
         bias = unaccelerated.tau - at_rest.tau            # C(q, q̇)·q̇
         gravity_torque = at_rest.tau                      # G(q)
         normal = force[0] * ca.cos(phi) - force[1] * ca.sin(phi)
@@ -421,6 +427,11 @@ class LegModel:
         stacked = ca.vertcat(*[values[name] for name, _ in EVALUATION_OUTPUTS])
         self._evaluate = fn("evaluate", full, [stacked], ["q", "qd", "qdd", "phi"], ["out"])
 
+    @functools.cached_property
+    def floating(self) -> FloatingBase:
+        """The free-floating chain (flight): see :class:`FloatingBase`. Built on first use."""
+        return FloatingBase(self.spec)
+
     # -- numeric helpers ---------------------------------------------------------------------
     def _mapped(self, count: int) -> ca.Function:
         if count not in self._maps:
@@ -447,6 +458,62 @@ class LegModel:
     def support_interval(self, phi: float) -> tuple[float, float]:
         """Horizontal extent of the sole, (y_heel, y_toe) = (−l_foot·|cos φ|, 0) (eq. 25) [m]."""
         return -self.foot_length * abs(math.cos(phi)), 0.0
+
+
+class FloatingBase:
+    """The leg as a free-floating planar chain, for the flight phase.
+
+    Generalized coordinates Q = (x0, y0, θ1, θ3, θ4, θ5): the toe's position in S0 of the take-off
+    foot (x up) and the sole's absolute angle, then the joint angles; velocities dQ, accelerations
+    ddQ (6×1 each); τ (3×1) acts on the joints only. The same kinematics and Newton–Euler pass as
+    the fixed-base model, with the base free:
+
+    * ``inverse_dynamics(Q, dQ, ddQ)`` → generalized forces (6): the force (2) and moment about the
+      toe (1) that would have to act on the foot, then the joint torques; in flight the first
+      three are zero;
+    * ``mass_matrix(Q)`` (6×6), ``bias(Q, dQ)`` (6, Coriolis and gravity),
+      ``forward_dynamics(Q, dQ, tau)`` → ddQ in free flight;
+    * ``com(Q)``, ``com_velocity(Q, dQ)``, ``momentum(Q, dQ)`` (about the CoM), ``energy(Q, dQ)``
+      → (kinetic, potential);
+    * ``joint_positions(Q)`` → 2×6 as the fixed-base function; ``sole(Q)`` → toe and heel (2×2);
+      ``plane_heights(Q, phi)`` → heights (2) of toe and heel above the plane through the origin
+      of S0 tilted by φ (measured along its normal (cos φ, −sin φ)).
+    """
+
+    def __init__(self, spec: RobotSpec):
+        Q, dQ, ddQ = ca.SX.sym("Q", 6), ca.SX.sym("dQ", 6), ca.SX.sym("ddQ", 6)
+        tau, phi = ca.SX.sym("tau", 3), ca.SX.sym("phi")
+        chain = _chain(spec, Q[:2], Q[2], Q[3:])
+        mech = _mechanics(spec, chain, Q, dQ)
+        dynamics = _newton_euler(spec, Q[:3], dQ[:3], ddQ[:3], Q[3:], dQ[3:], ddQ[3:])
+        generalized = ca.vertcat(dynamics.force, dynamics.moment, dynamics.tau)
+        mass_matrix = ca.jacobian(generalized, ddQ)
+        free = _newton_euler(spec, Q[:3], dQ[:3], ca.SX.zeros(3), Q[3:], dQ[3:], ca.SX.zeros(3))
+        bias = ca.vertcat(free.force, free.moment, free.tau)
+        toe = Q[:2]
+        heel = toe + spec.foot.length * ca.vertcat(ca.cos(Q[2]), ca.sin(Q[2]))
+        normal = ca.vertcat(ca.cos(phi), -ca.sin(phi))
+        self.inverse_dynamics = ca.Function("floating_inverse_dynamics", [Q, dQ, ddQ],
+                                            [generalized], ["Q", "dQ", "ddQ"], ["forces"])
+        self.mass_matrix = ca.Function("floating_mass_matrix", [Q], [mass_matrix], ["Q"], ["H"])
+        self.bias = ca.Function("floating_bias", [Q, dQ], [bias], ["Q", "dQ"], ["b"])
+        self.forward_dynamics = ca.Function(
+            "floating_forward_dynamics", [Q, dQ, tau],
+            [ca.solve(mass_matrix, ca.vertcat(ca.SX.zeros(3), tau) - bias)],
+            ["Q", "dQ", "tau"], ["ddQ"])
+        self.com = ca.Function("floating_com", [Q], [mech.com], ["Q"], ["com"])
+        self.com_velocity = ca.Function("floating_com_velocity", [Q, dQ], [mech.com_velocity],
+                                        ["Q", "dQ"], ["v"])
+        self.momentum = ca.Function("floating_momentum", [Q, dQ], [mech.momentum], ["Q", "dQ"],
+                                    ["L"])
+        self.energy = ca.Function("floating_energy", [Q, dQ], [mech.kinetic, mech.potential],
+                                  ["Q", "dQ"], ["kinetic", "potential"])
+        self.joint_positions = ca.Function("floating_joint_positions", [Q], [chain.joints],
+                                           ["Q"], ["p"])
+        self.sole = ca.Function("floating_sole", [Q], [ca.horzcat(toe, heel)], ["Q"], ["sole"])
+        self.plane_heights = ca.Function(
+            "floating_plane_heights", [Q, phi],
+            [ca.vertcat(ca.dot(normal, toe), ca.dot(normal, heel))], ["Q", "phi"], ["heights"])
 
 
 @functools.lru_cache(maxsize=8)

@@ -20,7 +20,9 @@ def test_com_law_meets_its_three_conditions(rise, velocity, gravity):
     """Eq. 11: ẍ(t_to) = −g, ẋ(t_to) = v_to, x(t_to) − x(0) = Δx; and the law starts at rest."""
     law = ComLaw.solve(rise, velocity, gravity, start_height=0.3)
     T = law.takeoff_time
-    assert law.acceleration(T) == pytest.approx(-gravity, rel=1e-11)
+    # a1·T³ and b1·T² are sums of terms of size 12·v/T that cancel to −g: round-off scales with them
+    roundoff = 1e-14 * (12 * velocity / T + 4 * gravity)
+    assert law.acceleration(T) == pytest.approx(-gravity, rel=1e-11, abs=roundoff)
     assert law.velocity(T) == pytest.approx(velocity, rel=1e-11)
     assert law.height(T) - law.height(0.0) == pytest.approx(rise, rel=1e-11)
     assert law.acceleration(0.0) == law.velocity(0.0) == 0.0

@@ -179,3 +179,88 @@ def test_robot_files_are_validated(tmp_path):
         load_robot(str(path))
     with pytest.raises(RobotError, match="no built-in robot named 'nosuchleg'"):
         load_robot("nosuchleg")
+
+
+def pinocchio_floating_leg(robot) -> pin.Model:
+    """The free chain in Pinocchio: prismatic x, prismatic y (world axes), then the foot's hinge."""
+    model = pin.Model()
+    model.gravity.linear = np.array([-robot.gravity, 0.0, 0.0])
+    slide_x = model.addJoint(0, pin.JointModelPX(), pin.SE3.Identity(), "slide_x")
+    slide_y = model.addJoint(slide_x, pin.JointModelPY(), pin.SE3.Identity(), "slide_y")
+
+    def inertia(link):
+        return pin.Inertia(link.mass, np.array([link.com, 0.0, 0.0]),
+                           np.diag([1e-6, 1e-6, link.inertia]))
+
+    sole, upright = robot.foot.sole, robot.foot.upright
+    foot = model.addJoint(slide_y, pin.JointModelRZ(), pin.SE3.Identity(), "foot")
+    model.appendBodyToJoint(foot, inertia(sole), pin.SE3.Identity())
+    upright_frame = pin.SE3(pin.utils.rotate("z", math.pi / 2), np.array([sole.length, 0, 0]))
+    model.appendBodyToJoint(foot, inertia(upright), upright_frame)
+    placement = upright_frame * pin.SE3(np.eye(3), np.array([upright.length, 0.0, 0.0]))
+    parent = foot
+    for link in robot.links:
+        parent = model.addJoint(parent, pin.JointModelRZ(), placement, link.joint)
+        model.appendBodyToJoint(parent, inertia(link), pin.SE3.Identity())
+        placement = pin.SE3(np.eye(3), np.array([link.length, 0.0, 0.0]))
+    return model
+
+
+vec6 = st.tuples(*[st.floats(min_value=-1.0, max_value=1.0)] * 2, *[angles] * 4)
+rates6 = st.tuples(*[rates] * 6)
+accelerations6 = st.tuples(*[accelerations] * 6)
+
+
+@settings(max_examples=50, deadline=None)
+@given(vec6, rates6, accelerations6)
+def test_floating_base_equals_pinocchio(robot, model, Q, dQ, ddQ):
+    Q, dQ, ddQ = np.array(Q), np.array(dQ), np.array(ddQ)
+    reference = pinocchio_floating_leg(robot)
+    data = reference.createData()
+    floating = model.floating
+    forces = np.asarray(floating.inverse_dynamics(Q, dQ, ddQ)).ravel()
+    assert np.max(np.abs(forces - pin.rnea(reference, data, Q, dQ, ddQ))) <= 1e-10
+    mass_ref = pin.crba(reference, data, Q)
+    mass_ref = np.triu(mass_ref) + np.triu(mass_ref, 1).T
+    assert np.max(np.abs(np.asarray(floating.mass_matrix(Q)) - mass_ref)) <= 1e-10
+    momentum_ref = pin.computeCentroidalMomentum(reference, data, Q, dQ).angular[2]
+    assert abs(float(floating.momentum(Q, dQ)) - momentum_ref) <= 1e-10
+    com_ref = pin.centerOfMass(reference, data, Q, dQ)[:2]
+    assert np.allclose(np.asarray(floating.com(Q)).ravel(), com_ref, atol=1e-12)
+
+
+@settings(max_examples=30, deadline=None)
+@given(vec6, rates6, st.tuples(*[st.floats(min_value=-3.0, max_value=3.0)] * 3))
+def test_free_flight_is_ballistic_and_conserves_momentum(model, Q, dQ, tau):
+    """With only joint torques acting, c̈ = −g·e_x and L̇ = 0 about the CoM, whatever τ is."""
+    Q, dQ, tau = np.array(Q), np.array(dQ), np.array(tau)
+    floating = model.floating
+    ddQ = np.asarray(floating.forward_dynamics(Q, dQ, tau)).ravel()
+    forces = np.asarray(floating.inverse_dynamics(Q, dQ, ddQ)).ravel()
+    assert np.allclose(forces[:3], 0.0, atol=1e-9) and np.allclose(forces[3:], tau, atol=1e-9)
+    h = 1e-3 / math.sqrt(1.0 + np.abs(ddQ).max())   # the light foot can spin at 1e4 rad/s²
+
+    def along(s):
+        return Q + s * dQ + 0.5 * s * s * ddQ, dQ + s * ddQ
+
+    def rate(function):
+        return (8 * (function(*along(h)) - function(*along(-h)))
+                - (function(*along(2 * h)) - function(*along(-2 * h)))) / (12 * h)
+
+    com_acc = rate(lambda q, v: np.asarray(floating.com_velocity(q, v)).ravel())
+    assert np.allclose(com_acc, [-model.gravity, 0.0], atol=1e-6)
+    assert abs(rate(lambda q, v: float(floating.momentum(q, v)))) <= 1e-6
+
+
+def test_fixed_base_is_the_floating_base_held_still(model):
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        q, qd, qdd, phi = rng.normal(size=3), rng.normal(size=3), rng.normal(size=3), 0.2
+        Q = np.concatenate([[0.0, 0.0, -phi - math.pi / 2], q])
+        dQ, ddQ = np.concatenate([[0, 0, 0], qd]), np.concatenate([[0, 0, 0], qdd])
+        forces = np.asarray(model.floating.inverse_dynamics(Q, dQ, ddQ)).ravel()
+        force, moment = (np.asarray(v).ravel() for v in model.ground_wrench(q, qd, qdd, phi))
+        assert np.allclose(forces[3:], np.asarray(model.inverse_dynamics(q, qd, qdd, phi)).ravel())
+        assert np.allclose(forces[:2], force) and forces[2] == pytest.approx(float(moment[0]))
+        heights = np.asarray(model.floating.plane_heights(Q, phi)).ravel()
+        assert np.allclose(heights, 0.0, atol=1e-15)     # toe and heel on the plane
