@@ -4,7 +4,7 @@ After take-off the body rotates about its CoM at ω = L(t_to)/I'(t_to) (eq. 29) 
 ballistically; the ankle is carried rigidly at the distance l_CoM_Tob from the CoM (eq. 26) at the
 angle γ(t) = γ(t_to) + ω·t from the vertical (eqs. 27–28). The fall time solves eq. 33, the ankle's
 landing position follows from eqs. 37–38, and the ankle angle is corrected by the body's rotation
-(eq. 39) so that the sole lands flat.
+(eq. 39) so that the sole lands flat (with the sign that levels the foot: see ``Landing``).
 
 Two misprints of the paper are corrected here (MODEL.md §2): eq. 36 lacks the t of the velocity
 term, and the ground-height term of eq. 33 is **+tan φ**·(…) for θ1 = −φ − π/2. A horizontal
@@ -30,8 +30,10 @@ class Landing:
     * ``ankle_y``: ankle's horizontal position at touchdown, y_Tob(t_at) of Table II (eq. 37);
     * ``flight_time`` = ``rise_time`` + ``fall_time`` (eqs. 30, 33, 34);
     * ``rotation``: β(t_flight) = ω·t_flight, the body's rotation in the air (eq. 28);
-    * ``ankle_correction``: the change of θ3 that lands the sole flat, −β (eq. 39);
-    * ``corrected_ankle_angle``: θ3(t_at) = θ3(t_to) − β (eq. 39);
+    * ``ankle_correction``: the change of θ3 that lands the sole flat, +β (eq. 39, whose printed
+      −β has the opposite sign in MODEL.md's convention: the body and foot pitch by +β in flight,
+      and θ1 = a3 − π/2 − θ3, so the foot turns back by +Δθ3; docs/full_jump.md);
+    * ``corrected_ankle_angle``: θ3(t_at) = θ3(t_to) + β;
     * ``toe_y``, ``heel_y``: the landed foot's extent; ``cog_y`` the CoG's projection at touchdown;
       ``stable``: the CoG lies between heel and toe; ``stability_margin``: its distance to the nearer;
     * ``com_ankle_distance`` l_CoM_Tob (eq. 26), ``gamma_takeoff`` γ(t_to) (eq. 27),
@@ -128,7 +130,7 @@ def paper_landing_estimate(model: LegModel, phi: float, q: np.ndarray, qd: np.nd
     margin = min(toe_y - com_y, com_y - heel_y)
     return Landing(
         ankle_y=ankle_y, ankle_x=ankle_x, flight_time=flight, rise_time=rise, fall_time=fall,
-        rotation=beta, ankle_correction=-beta, corrected_ankle_angle=float(q[0]) - beta,
+        rotation=beta, ankle_correction=beta, corrected_ankle_angle=float(q[0]) + beta,
         toe_y=toe_y, heel_y=heel_y, cog_y=com_y, stable=bool(margin >= 0.0),
         stability_margin=margin, com_ankle_distance=distance, gamma_takeoff=gamma_to,
         angular_velocity=omega, inertia_takeoff=inertia,
