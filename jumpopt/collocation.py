@@ -58,6 +58,9 @@ class Structure:
     actuated: bool
     solver: str
     jit: bool
+    phases: tuple[str, ...] = ("pushoff",)
+    flight_knots: int = 0
+    landing_knots: int = 0
 
     @classmethod
     def of(cls, problem: JumpProblem) -> Structure:
@@ -72,7 +75,9 @@ class Structure:
             scheme=settings.scheme, dynamics=settings.dynamics,
             terms=tuple(t for t in OBJECTIVE_TERMS if t in settings.objective_weights),
             actuated=all(link.actuator is not None for link in problem.robot.links),
-            solver=settings.solver, jit=settings.jit)
+            solver=settings.solver, jit=settings.jit, phases=tuple(problem.phases),
+            flight_knots=problem.flight.knots if "flight" in problem.phases else 0,
+            landing_knots=problem.landing.knots if "landing" in problem.phases else 0)
 
     def key(self) -> str:
         return hashlib.sha256(json.dumps(asdict(self), sort_keys=True).encode()).hexdigest()[:16]
@@ -189,14 +194,14 @@ class CollocationNLP:
         self.hermite = structure.scheme == "hermite_simpson"
         self.inverse = structure.dynamics == "inverse"
         self.variables = self._variable_layout(n)
-        self.parameters = parameter_layout(structure.terms)
+        self.parameters = self._parameter_layout()
         x = ca.MX.sym("x", self.variables.size)
         p = ca.MX.sym("p", self.parameters.size)
         self._x, self._p = x, p
         v, par = self.variables.symbolic(x), self.parameters.symbolic(p)
         self._point = point_function(model, self.parameters, self.inverse)
         groups, lower, upper = self._constraints(v, par)
-        scales = constraint_scales(model, structure.knots)
+        scales = self._constraint_scales()
         self.constraints = Layout()
         for name, expr in groups.items():
             self.constraints.add(name, expr.shape[0], expr.shape[1], scales[name.removesuffix("_mid")])
@@ -218,6 +223,12 @@ class CollocationNLP:
         self.solver = None
 
     # -- layouts -----------------------------------------------------------------------------
+    def _parameter_layout(self) -> Layout:
+        return parameter_layout(self.structure.terms)
+
+    def _constraint_scales(self) -> dict[str, float]:
+        return constraint_scales(self.model, self.structure.knots)
+
     def _variable_layout(self, n: int) -> Layout:
         layout = Layout()
         knot = [("q", 3, n, SCALES["q"]), ("qd", 3, n, SCALES["qd"])]

@@ -29,6 +29,7 @@ def atomic_path(target: str | Path, suffix: str | None = None) -> Iterator[Path]
                                     dir=target.parent)
     os.close(handle)
     temporary = Path(name)
+    os.chmod(temporary, 0o666 & ~_umask())      # mkstemp's 0600 would outlive the rename
     try:
         yield temporary
         with open(temporary, "rb") as stream:
@@ -37,6 +38,12 @@ def atomic_path(target: str | Path, suffix: str | None = None) -> Iterator[Path]
     finally:
         if temporary.exists():
             temporary.unlink()
+
+
+def _umask() -> int:
+    current = os.umask(0)
+    os.umask(current)
+    return current
 
 
 def write_text(target: str | Path, text: str) -> None:

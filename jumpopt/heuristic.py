@@ -20,11 +20,20 @@ import casadi as ca
 import numpy as np
 
 from .errors import PostureError, ProblemError
-from .flight import paper_landing_estimate
-from .metrics import PAPER_MARGIN_FRACTION, evaluate_samples, summarize
+from .flight import Landing, paper_landing_estimate
+from .freeflight import FLIGHT_MODES, fly
+from .metrics import (
+    PAPER_MARGIN_FRACTION,
+    evaluate_flight_samples,
+    evaluate_samples,
+    flight_summary,
+    summarize,
+    touchdown_summary,
+)
 from .problem import JumpProblem
 from .result import PlanResult
 from .robot import LegModel, leg_model
+from .trajectory import Trajectory
 
 #: q = S·r maps the reduced coordinates r = (θ3, θ5) to (θ3, θ4, θ5) with θ4 = −θ5.
 _REDUCED_TO_JOINTS = np.array([[1.0, 0.0], [0.0, -1.0], [0.0, 1.0]])
@@ -224,6 +233,30 @@ class HeuristicPlan:
         return t, q, qd, backward_differences(qd, step)
 
 
+def with_free_flight(model: LegModel, phi: float, pushoff: Trajectory, landing: Landing,
+                     count: int) -> tuple[Trajectory, dict]:
+    """The push-off followed by its true free flight, the ankle levelled as eq. 39 intends, and the
+    ``phases`` summary, which also records the flight with locked joints and as eq. 39 prints."""
+    flights = {mode: fly(model, phi, pushoff.q[-1], pushoff.qd[-1], mode, landing)
+               for mode in FLIGHT_MODES}
+    flown = flights["eq39"]
+    t = np.linspace(0.0, flown.t[-1], count)
+    Q = np.column_stack([np.interp(t, flown.t, flown.Q[:, j]) for j in range(6)])
+    dQ = np.column_stack([np.interp(t, flown.t, flown.dQ[:, j]) for j in range(6)])
+    ddQ = np.gradient(dQ, t, axis=0)
+    flight = evaluate_flight_samples(model, pushoff.t[-1] + t, Q, dQ, ddQ)
+    fields = dict(pushoff.__dict__)
+    fields["foot"] = np.tile([0.0, 0.0, -phi - math.pi / 2], (len(pushoff), 1))
+    trajectory = Trajectory.concatenate([Trajectory(**fields), flight], ["pushoff", "flight"])
+    phases = {
+        "pushoff": {"duration": float(pushoff.t[-1])},
+        "flight": {**flight_summary(flight), "mode": "eq39",
+                   "touchdown": touchdown_summary(model, phi, flown.Q[-1], flown.dQ[-1])},
+        "free_flight": {mode: f.touchdown.to_dict() for mode, f in flights.items()},
+    }
+    return trajectory, phases
+
+
 def plan_heuristic(problem: JumpProblem) -> PlanResult:
     """Plan ``problem`` with the paper's heuristic; evaluate it as ``problem.evaluation`` says.
 
@@ -233,6 +266,10 @@ def plan_heuristic(problem: JumpProblem) -> PlanResult:
     if problem.takeoff_velocity_y != 0.0:
         raise ProblemError(f"takeoff_velocity_y: the heuristic holds y_CoM fixed (eq. 8), so it "
                            f"needs 0 m/s, got {problem.takeoff_velocity_y}; use method: collocation")
+    if "landing" in problem.phases:
+        raise ProblemError("phases: the paper's heuristic plans no landing phase (it estimates the "
+                           "flight, eqs. 26–39); use method: collocation for [pushoff, flight, "
+                           "landing]")
     plan = HeuristicPlan.build(problem)
     model, phi = plan.model, plan.phi
     count = problem.evaluation.sample_count
@@ -247,10 +284,13 @@ def plan_heuristic(problem: JumpProblem) -> PlanResult:
     trajectory = evaluate_samples(model, phi, t, q, qd, qdd)
     metrics = summarize(model, phi, trajectory, problem.metrics, probe=probe)
     landing = paper_landing_estimate(model, phi, q[-1], qd[-1], trajectory.com_velocity[-1])
+    phases = None
+    if "flight" in problem.phases:
+        trajectory, phases = with_free_flight(model, phi, trajectory, landing, count)
     law = plan.law
     return PlanResult(
         method="heuristic", problem=problem, trajectory=trajectory, metrics=metrics,
-        landing=landing,
+        landing=landing, phases=phases,
         details={"com_law": {"a1": law.a1, "b1": law.b1, "takeoff_time": law.takeoff_time,
                              "start_height": law.start_height},
                  "target_com_y": plan.com_y, "com_y_adjustment": problem.com_y_adjustment,

@@ -34,6 +34,18 @@ def _quadratic(f0, fm, f1, tau, h):
             + 2 / h**2 * tau * (tau - h / 2) * f1)
 
 
+def trapezoidal_states(x: np.ndarray, xd: np.ndarray, xdd: np.ndarray, duration: float,
+                       t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Positions, rates and accelerations (each (n, rows)) between the knots of a trapezoidal
+    solution: ``x``, ``xd``, ``xdd`` (rows, N) on N uniform knots over [0, ``duration``]."""
+    k, tau, h = _interval(np.asarray(t, dtype=float), duration, x.shape[1])
+    tau = tau[None, :]
+    pos = _trapezoid(x[:, k], xd[:, k], xd[:, k + 1], tau, h)
+    vel = _trapezoid(xd[:, k], xdd[:, k], xdd[:, k + 1], tau, h)
+    acc = xdd[:, k] + (xdd[:, k + 1] - xdd[:, k]) * tau / h
+    return pos.T, vel.T, acc.T
+
+
 def dense_states(nlp, values: dict[str, np.ndarray], knots: dict[str, np.ndarray],
                  t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(q, q̇, q̈), each (n, 3), of a collocation solution at times ``t`` (n,) in [0, T].
@@ -52,7 +64,5 @@ def dense_states(nlp, values: dict[str, np.ndarray], knots: dict[str, np.ndarray
         vel = _simpson(qd[:, k], qdd[:, k], qdd_mid, qdd[:, k + 1], tau, h)
         acc = _quadratic(qdd[:, k], qdd_mid, qdd[:, k + 1], tau, h)
     else:
-        pos = _trapezoid(q[:, k], qd[:, k], qd[:, k + 1], tau, h)
-        vel = _trapezoid(qd[:, k], qdd[:, k], qdd[:, k + 1], tau, h)
-        acc = qdd[:, k] + (qdd[:, k + 1] - qdd[:, k]) * tau / h
+        return trapezoidal_states(q, qd, qdd, duration, t)
     return pos.T, vel.T, acc.T

@@ -187,5 +187,91 @@ def summarize(model: LegModel, phi: float, trajectory: Trajectory, settings: Met
     )
 
 
-__all__ = ["JOINTS", "JointValues", "Metrics", "evaluate_samples", "signed_peak", "summarize",
-           "support_margin", "paper_margin", "zmp_exit"]
+def evaluate_flight_samples(model: LegModel, t: np.ndarray, Q: np.ndarray, dQ: np.ndarray,
+                            ddQ: np.ndarray) -> Trajectory:
+    """The trajectory table of a free flight: ``Q``, ``dQ``, ``ddQ`` (n, 6) of the floating chain.
+
+    Torques are the joint rows of the floating-base inverse dynamics; the ZMP is undefined (NaN)
+    and the ground reaction zero; ``foot`` holds the toe's position and the sole's angle.
+    """
+    floating = model.floating
+    count = len(t)
+    Q, dQ, ddQ = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (Q, dQ, ddQ))
+    forces = np.asarray(floating.inverse_dynamics.map(count)(Q.T, dQ.T, ddQ.T)).T
+    return Trajectory(
+        t=np.asarray(t, dtype=float), q=Q[:, 3:], qd=dQ[:, 3:], qdd=ddQ[:, 3:], tau=forces[:, 3:],
+        com=np.asarray(floating.com.map(count)(Q.T)).T,
+        com_velocity=np.asarray(floating.com_velocity.map(count)(Q.T, dQ.T)).T,
+        zmp_y=np.full(count, math.nan),
+        momentum=np.asarray(floating.momentum.map(count)(Q.T, dQ.T)).ravel(),
+        grf_normal=np.zeros(count), grf_tangential=np.zeros(count), foot=Q[:, :3].copy())
+
+
+def on_landed_foot(trajectory: Trajectory, toe: np.ndarray, phi: float) -> Trajectory:
+    """A fixed-base trajectory computed relative to a landed toe, moved into S0 of the take-off
+    foot (the dynamics do not depend on where along the plane the foot stands)."""
+    count = len(trajectory)
+    return Trajectory(
+        t=trajectory.t, q=trajectory.q, qd=trajectory.qd, qdd=trajectory.qdd, tau=trajectory.tau,
+        com=trajectory.com + toe[None, :], com_velocity=trajectory.com_velocity,
+        zmp_y=trajectory.zmp_y + toe[1], momentum=trajectory.momentum,
+        grf_normal=trajectory.grf_normal, grf_tangential=trajectory.grf_tangential,
+        foot=np.tile([toe[0], toe[1], -phi - math.pi / 2], (count, 1)))
+
+
+def touchdown_summary(model: LegModel, phi: float, Q: np.ndarray, dQ: np.ndarray,
+                      landing_height: float = 0.0) -> dict[str, float | bool | str]:
+    """The foot at touchdown: attitude error against the plane [rad] (positive: toe lower), toe
+    position and heights above the landing plane [m], the CoG's horizontal position relative to the
+    landed foot and its margin to the nearer edge [m], the angular momentum [kg·m²/s]."""
+    floating = model.floating
+    heights = np.asarray(floating.plane_heights(Q, phi)).ravel() - landing_height
+    sole = np.asarray(floating.sole(Q))
+    cog_y = float(np.asarray(floating.com(Q))[1, 0])
+    toe_y, heel_y = float(sole[1, 0]), float(sole[1, 1])
+    margin = min(max(toe_y, heel_y) - cog_y, cog_y - min(toe_y, heel_y))
+    return {
+        "attitude_error": float(Q[2] + phi + math.pi / 2),
+        "toe_x": float(sole[0, 0]), "toe_y": toe_y, "heel_y": heel_y,
+        "toe_height": float(heights[0]), "heel_height": float(heights[1]),
+        "first_contact": "both" if abs(heights[0] - heights[1]) <= 1e-9 else
+        ("toe" if heights[0] < heights[1] else "heel"),
+        "cog_y": cog_y, "cog_from_toe": cog_y - toe_y, "cog_margin": margin,
+        "cog_inside": bool(margin >= 0.0),
+        "momentum": float(floating.momentum(Q, dQ)),
+    }
+
+
+def flight_summary(trajectory: Trajectory) -> dict[str, float]:
+    """Duration, apex of the CoM, rotation of the foot, and how well momentum is conserved."""
+    momentum = trajectory.momentum
+    return {
+        "duration": float(trajectory.t[-1] - trajectory.t[0]),
+        "apex_height": float(trajectory.com[:, 0].max()),
+        "foot_rotation": float(trajectory.foot[-1, 2] - trajectory.foot[0, 2]),
+        "momentum_drift": float(np.abs(momentum - momentum[0]).max()),
+    }
+
+
+def landing_summary(model: LegModel, phi: float, trajectory: Trajectory,
+                    settings: MetricSettings) -> dict[str, object]:
+    """Peak torques, ZMP margin and friction ratio over a landing on a foot at the plane's tilt."""
+    weight = model.total_mass * model.gravity
+    loaded = trajectory.grf_normal >= settings.zmp_force_threshold * weight
+    toe_y = float(trajectory.foot[0, 1])
+    heel_y, _ = model.support_interval(phi)
+    margin = support_margin(trajectory.zmp_y[loaded] - toe_y, heel_y, 0.0)
+    friction = np.abs(trajectory.grf_tangential[loaded]) / trajectory.grf_normal[loaded]
+    return {
+        "duration": float(trajectory.t[-1] - trajectory.t[0]),
+        "peak_torque": JointValues.from_array(signed_peak(trajectory.tau)).to_dict(),
+        "max_abs_torque": JointValues.from_array(np.abs(trajectory.tau).max(axis=0)).to_dict(),
+        "zmp_margin": float(margin.min()) if margin.size else math.nan,
+        "friction_ratio_max": float(friction.max()) if friction.size else math.nan,
+        "min_normal_force": float(trajectory.grf_normal.min()),
+    }
+
+
+__all__ = ["JOINTS", "JointValues", "Metrics", "evaluate_flight_samples", "evaluate_samples",
+           "flight_summary", "landing_summary", "on_landed_foot", "paper_margin", "signed_peak",
+           "summarize", "support_margin", "touchdown_summary", "zmp_exit"]

@@ -23,10 +23,12 @@ import numpy as np
 from .collocation import CollocationNLP, Structure
 from .errors import ProblemError
 from .flight import paper_landing_estimate
+from .fulljump import JumpNLP
 from .heuristic import HeuristicPlan, backward_differences
 from .interpolation import dense_states
 from .jit import CompilerUnavailable, compiled_solver
 from .metrics import PAPER_MARGIN_FRACTION, evaluate_samples, summarize
+from .phased import assemble, crouch_posture, phase_bounds, phase_guess, phase_parameters
 from .problem import JumpProblem
 from .result import PlanResult
 from .robot import JOINTS, LegModel, leg_model
@@ -72,7 +74,12 @@ class CollocationPlanner:
         structure = Structure.of(problem)
         if structure not in self._nlps:
             model = leg_model(problem.robot)
-            if structure.solver == "fatrop":
+            if "flight" in structure.phases:
+                if structure.solver == "fatrop":
+                    raise ProblemError("collocation.solver: fatrop solves the push-off alone; a "
+                                       "problem with a flight phase needs ipopt")
+                self._nlps[structure] = JumpNLP(model, structure)
+            elif structure.solver == "fatrop":
                 settings = problem.collocation
                 if (settings.scheme, settings.dynamics) != ("trapezoidal", "inverse"):
                     raise ProblemError(
@@ -116,10 +123,16 @@ class CollocationPlanner:
         plan = HeuristicPlan.build(problem)
         start = _start_posture(plan)
         check_limits(problem, model, start)
+        crouch = crouch_posture(problem, model) if "landing" in problem.phases else None
         nlp = self.nlp(problem)
         params = parameter_vector(nlp, problem)
-        lbx, ubx = variable_bounds(nlp, problem, start)
-        guess, duals = self._initial_point(nlp, problem, plan, warm_start)
+        lbx, ubx = variable_bounds(nlp, problem, start, crouch)
+        guess, duals = self._initial_point(nlp, problem, plan, warm_start, crouch)
+        if isinstance(nlp, JumpNLP) and duals is None:
+            pushoff_problem = problem.model_copy(update={"phases": ("pushoff",)})
+            pushoff = self.solve(pushoff_problem)
+            if pushoff.success:       # stage the guess on the optimized push-off
+                guess = staged_guess(nlp, self.nlp(pushoff_problem), pushoff, crouch)
         started = time.perf_counter()
         outcome = self._run(problem, nlp, guess, duals, params, lbx, ubx)
         message = ""
@@ -130,14 +143,15 @@ class CollocationPlanner:
                             warm=duals is not None)
 
     def _initial_point(self, nlp: CollocationNLP, problem: JumpProblem, plan: HeuristicPlan,
-                       warm_start: PlanResult | None):
+                       warm_start: PlanResult | None, crouch: np.ndarray | None):
         solution = (warm_start.solution if warm_start is not None else None) or {}
         if solution.get("structure") == nlp.structure.key() and solution.get("success", False):
             duals = (np.asarray(solution["lam_g"]), np.asarray(solution["lam_x"]))
             return np.asarray(solution["x"]), duals
-        if warm_start is not None and warm_start.success and warm_start.method == "collocation":
+        if warm_start is not None and warm_start.success and warm_start.method == "collocation" \
+                and not isinstance(nlp, JumpNLP):
             return _resample_result(nlp, warm_start), None
-        return heuristic_guess(nlp, plan), None
+        return heuristic_guess(nlp, plan, crouch), None
 
     def _run(self, problem, nlp, x0, duals, params, lbx, ubx) -> SolveOutcome:
         solver = self._solver(problem, warm=duals is not None)
@@ -197,7 +211,9 @@ def parameter_vector(nlp: CollocationNLP, problem: JumpProblem) -> np.ndarray:
     links = problem.robot.links
     actuated = all(link.actuator is not None for link in links)
     weights = settings.objective_weights
+    phase_values = phase_parameters(problem) if isinstance(nlp, JumpNLP) else {}
     return nlp.parameters.pack({
+        **phase_values,
         "tilt": problem.tilt, "takeoff_velocity": problem.takeoff_velocity,
         "takeoff_velocity_y": problem.takeoff_velocity_y, "friction": problem.friction_coefficient,
         "zmp_margin": settings.zmp_margin, "torque_rate_limit": settings.torque_rate_limit,
@@ -220,8 +236,8 @@ def _final_hip_bounds(problem: JumpProblem) -> tuple[float, float]:
     return max(lower, 1e-3), min(upper, math.pi / 2 - 1e-3)
 
 
-def variable_bounds(nlp: CollocationNLP, problem: JumpProblem,
-                    start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def variable_bounds(nlp: CollocationNLP, problem: JumpProblem, start: np.ndarray,
+                    crouch: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Bounds of the decision vector: joint limits, the start at rest, the take-off hip angle."""
     n = nlp.structure.knots
     links = problem.robot.links
@@ -251,6 +267,8 @@ def variable_bounds(nlp: CollocationNLP, problem: JumpProblem,
     lower["duration"], upper["duration"] = np.array([[duration.min]]), np.array([[duration.max]])
     if "peak" in nlp.variables:
         lower["peak"], upper["peak"] = np.zeros((3, 1)), np.full((3, 1), math.inf)
+    if isinstance(nlp, JumpNLP):
+        phase_bounds(nlp, problem, crouch, lower, upper)
     return nlp.variables.pack(lower, fill=-math.inf), nlp.variables.pack(upper, fill=math.inf)
 
 
@@ -371,7 +389,8 @@ def _max_violation(nlp: CollocationNLP, x: np.ndarray, params: np.ndarray, lbx: 
 
 
 # -- guesses and results --------------------------------------------------------------------------
-def heuristic_guess(nlp: CollocationNLP, plan: HeuristicPlan) -> np.ndarray:
+def heuristic_guess(nlp: CollocationNLP, plan: HeuristicPlan,
+                    crouch: np.ndarray | None = None) -> np.ndarray:
     """The heuristic's plan resampled to the knots (and midpoints), as a decision vector."""
     n = nlp.structure.knots
     duration = plan.takeoff_time
@@ -387,6 +406,20 @@ def heuristic_guess(nlp: CollocationNLP, plan: HeuristicPlan) -> np.ndarray:
             values["qdd" + suffix] = qdd.T
     if "peak" in nlp.variables:
         values["peak"] = np.abs(values["tau"]).max(axis=1, keepdims=True)
+    if isinstance(nlp, JumpNLP):
+        q_to, qd_to, _ = plan.states(np.array([duration]))
+        phase_guess(nlp, plan.model, plan.phi, q_to[0], qd_to[0], crouch, values)
+    return nlp.variables.pack(nlp.complete_guess(values))
+
+
+def staged_guess(nlp: JumpNLP, pushoff_nlp: CollocationNLP, pushoff: PlanResult,
+                 crouch: np.ndarray | None) -> np.ndarray:
+    """A whole-jump guess from an optimized push-off: its solution for the push-off blocks, then
+    its take-off flown freely (zero momentum: the held leg lands flat) and a move into the crouch."""
+    values = pushoff_nlp.variables.unpack(np.asarray(pushoff.solution["x"]))
+    knots = pushoff.details["knots"]
+    q_to, qd_to = np.asarray(knots["q"][-1]), np.asarray(knots["qd"][-1])
+    phase_guess(nlp, pushoff_nlp.model, pushoff.problem.tilt, q_to, qd_to, crouch, values)
     return nlp.variables.pack(nlp.complete_guess(values))
 
 
@@ -451,6 +484,10 @@ def build_result(problem: JumpProblem, model: LegModel, nlp: CollocationNLP,
         landing = paper_landing_estimate(model, phi, q[-1], qd[-1], trajectory.com_velocity[-1])
     except ProblemError:
         landing = None
+    phases = None
+    if isinstance(nlp, JumpNLP):
+        impulse = np.asarray(nlp.phase_function()(outcome.x, params)).ravel()
+        trajectory, phases = assemble(problem, model, nlp, values, impulse, trajectory)
     terms = np.asarray(nlp.terms_function(outcome.x, params)).ravel()
     weights = problem.collocation.objective_weights
     objective_terms = {name: float(weights[name] * value)
@@ -469,6 +506,7 @@ def build_result(problem: JumpProblem, model: LegModel, nlp: CollocationNLP,
                                "scheme": settings.scheme, "dynamics": settings.dynamics,
                                "solver": settings.solver, "jit": settings.jit},
                  "objective": weights},
+        phases=phases,
         solution={"structure": nlp.structure.key(), "success": outcome.success,
                   "x": outcome.x.tolist(), "lam_g": outcome.lam_g.tolist(),
                   "lam_x": outcome.lam_x.tolist()},

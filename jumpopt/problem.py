@@ -129,6 +129,44 @@ class CollocationSettings(StrictModel):
         return {self.objective: 1.0} if isinstance(self.objective, str) else dict(self.objective)
 
 
+#: The phases a jump may have, in their only possible order.
+PHASE_ORDER = ("pushoff", "flight", "landing")
+
+
+class FlightSettings(StrictModel):
+    """The optimizer's flight phase (``phases: [pushoff, flight, …]``).
+
+    * ``knots``, ``duration`` [s]: collocation knots and bounds of the free flight time;
+    * ``attitude_tolerance`` [rad]: at touchdown the toe is on the plane and the sole within this
+      angle of it, heel up (with a landing phase the touchdown is exactly flat);
+    * ``cog_margin`` [m]: the CoG's projection lies this far inside the landed foot (horizontal);
+    * ``clearance`` [m]: toe and heel stay this high above the plane between lift-off and
+      touchdown;
+    * ``landing_height`` [m]: the landing plane's offset along its normal from the take-off plane
+      (0: the same plane; > 0: a step up).
+    """
+
+    knots: Annotated[int, Field(ge=4, le=1000)] = 30
+    duration: DurationBounds = DurationBounds(min=0.02, max=0.5)
+    attitude_tolerance: Annotated[Angle, Field(ge=0, le=0.5)] = math.radians(0.5)
+    cog_margin: Annotated[float, Field(ge=0)] = 0.01
+    clearance: Annotated[float, Field(ge=0)] = 0.0
+    landing_height: float = 0.0
+
+
+class LandingSettings(StrictModel):
+    """The optimizer's landing phase: after a plastic touchdown, to rest in a crouch.
+
+    The crouch is given like the start posture: the hip angle (θ4 = −θ5) and the CoM's horizontal
+    position relative to the landed toe [m].
+    """
+
+    knots: Annotated[int, Field(ge=4, le=1000)] = 40
+    duration: DurationBounds = DurationBounds(min=0.05, max=1.0)
+    hip_angle: Angle = math.pi / 2
+    com_y: float = -0.05
+
+
 class JumpProblem(StrictModel):
     """A squat-jump problem (Miyadaira et al. 2018, Table II and §III).
 
@@ -160,6 +198,25 @@ class JumpProblem(StrictModel):
     evaluation: EvaluationSettings = EvaluationSettings()
     metrics: MetricSettings = MetricSettings()
     collocation: CollocationSettings = CollocationSettings()
+    phases: tuple[str, ...] = ("pushoff",)
+    flight: FlightSettings = FlightSettings()
+    landing: LandingSettings = LandingSettings()
+
+    @field_validator("phases", mode="before")
+    @classmethod
+    def _phase_order(cls, value: Any) -> Any:
+        if not isinstance(value, list | tuple):
+            return value
+        unknown = [name for name in value if name not in PHASE_ORDER]
+        if unknown:
+            raise ValueError(f"unknown phase(s) {unknown}; phases are {list(PHASE_ORDER)}")
+        if "landing" in value and "flight" not in value:
+            raise ValueError("a landing phase needs a flight phase before it: "
+                             "write [pushoff, flight, landing]")
+        if tuple(value) != PHASE_ORDER[:len(value)]:
+            raise ValueError(f"phases must come in the order pushoff, flight, landing, starting "
+                             f"with pushoff; got {list(value)}")
+        return value
 
     @field_validator("robot", mode="before")
     @classmethod
@@ -213,6 +270,27 @@ class JumpProblem(StrictModel):
             raise ValueError(
                 f"initial_hip_angle ({self.initial_hip_angle:.6g} rad) must be larger than "
                 f"final_hip_angle ({self.final_hip_angle:.6g} rad): the leg extends to jump")
+        return self
+
+    @model_validator(mode="after")
+    def _touchdown_reachable(self) -> JumpProblem:
+        """A landing plane above anything the toe can reach is refused before any solve.
+
+        Every point of the chain, the CoM included, lies within its total length ``reach`` of the
+        toe; so at take-off the CoM is at most ``reach`` above the plane, it rises v_to²/(2g) in
+        flight, and the toe then stays within ``reach`` of it.
+        """
+        if "flight" not in self.phases:
+            return self
+        rise = self.takeoff_velocity**2 / (2 * self.robot.gravity)
+        foot = self.robot.foot
+        reach = foot.sole.length + foot.upright.length + sum(k.length for k in self.robot.links)
+        if self.flight.landing_height > 2 * reach + rise:
+            raise ValueError(
+                f"flight.landing_height: the foot cannot reach a plane {self.flight.landing_height}"
+                f" m up: the CoM rises {rise:.4g} m at v_to = {self.takeoff_velocity} m/s, starts "
+                f"at most {reach:.4g} m above the plane, and the toe stays within {reach:.4g} m "
+                "of it")
         return self
 
     @model_validator(mode="after")

@@ -37,7 +37,8 @@ class PlanResult:
 
     ``success`` is False when a solver failed; the trajectory is then its last iterate and
     ``message`` says why. ``solver`` holds solver statistics (status, iterations, times),
-    ``details`` planner-specific data (e.g. the heuristic's CoM-law coefficients), ``solution``
+    ``details`` planner-specific data (e.g. the heuristic's CoM-law coefficients), ``phases`` the
+    per-phase summary of a multi-phase plan (durations, touchdown, impact, landing), ``solution``
     an optimizer's raw NLP solution (primal and dual, for warm starts; ``solution.json``).
     """
 
@@ -51,6 +52,7 @@ class PlanResult:
     message: str = ""
     solver: dict[str, Any] = field(default_factory=dict)
     details: dict[str, Any] = field(default_factory=dict)
+    phases: dict[str, Any] | None = None
     solution: dict[str, Any] | None = None
     version: str = __version__
 
@@ -66,6 +68,7 @@ class PlanResult:
             "robot_fingerprint": self.problem.robot.fingerprint(),
             **self.metrics.to_dict(),
             "landing": self.landing.to_dict() if self.landing is not None else None,
+            "phases": self.phases,
             "solver": self.solver,
             "details": self.details,
             "problem": self.problem.to_data(),
@@ -127,7 +130,7 @@ class PlanResult:
                        metrics=metrics, landing=landing, success=summary["success"],
                        status=summary["status"], message=summary["message"],
                        solver=summary.get("solver", {}), details=summary.get("details", {}),
-                       solution=solution, version=summary["jumpopt_version"])
+                       phases=summary.get("phases"), solution=solution, version=summary["jumpopt_version"])
         except ProblemError as exc:
             raise ResultError(str(exc)) from None
         except (KeyError, TypeError) as exc:

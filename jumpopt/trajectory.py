@@ -15,8 +15,14 @@ field               shape    meaning
 ``momentum``        (n,)     angular momentum about the CoM [kg·m²/s]
 ``grf_normal``      (n,)     ground reaction normal to the tilted plane [N]
 ``grf_tangential``  (n,)     ground reaction along the plane, heel → toe positive [N]
-``phase``           (n,)     optional: the phase of each sample (``pushoff``, ``flight``, …)
+``foot``            (n, 3)   optional: the toe's position (x, y) and the sole's absolute angle θ1
+                             in S0 of the take-off foot (columns ``foot_x, foot_y, foot_angle``)
+``phase``           (n,)     optional: the phase of each sample (``pushoff``, ``flight``,
+                             ``landing``; last column)
 ==================  =======  =====================================================================
+
+In flight the ZMP is undefined (NaN) and the ground reaction zero. A touchdown with a landing phase
+appears twice: the flight's last sample (before the impact) and the landing's first (after it).
 """
 
 from __future__ import annotations
@@ -40,6 +46,7 @@ CSV_COLUMNS: tuple[str, ...] = (
 _JOINT_BLOCKS = {"q": "q", "qd": "qd", "qdd": "qdd", "tau": "tau"}
 _VECTOR_BLOCKS = {"com": ("com_x", "com_y"), "com_velocity": ("com_vx", "com_vy")}
 _SCALARS = ("zmp_y", "momentum", "grf_normal", "grf_tangential")
+FOOT_COLUMNS = ("foot_x", "foot_y", "foot_angle")
 
 
 @dataclass(frozen=True)
@@ -57,6 +64,7 @@ class Trajectory:
     momentum: np.ndarray
     grf_normal: np.ndarray
     grf_tangential: np.ndarray
+    foot: np.ndarray | None = field(default=None)
     phase: tuple[str, ...] | None = field(default=None)
 
     def __len__(self) -> int:
@@ -77,15 +85,39 @@ class Trajectory:
             out[name] = getattr(self, name)
         return {name: out[name] for name in CSV_COLUMNS}
 
+    def select(self, phase: str) -> Trajectory:
+        """The samples of one phase (all samples when the trajectory has no phases)."""
+        if self.phase is None:
+            return self
+        keep = np.array([label == phase for label in self.phase])
+        return Trajectory(**{name: (value[keep] if isinstance(value, np.ndarray) else
+                                    (tuple(p for p, k in zip(value, keep, strict=True) if k)
+                                     if value is not None else None))
+                             for name, value in self.__dict__.items()})
+
+    @classmethod
+    def concatenate(cls, parts: list[Trajectory], phases: list[str]) -> Trajectory:
+        """One trajectory from consecutive parts, each labelled with its phase."""
+        fields = {}
+        for name in ("t", "q", "qd", "qdd", "tau", "com", "com_velocity", "zmp_y", "momentum",
+                     "grf_normal", "grf_tangential", "foot"):
+            fields[name] = np.concatenate([getattr(part, name) for part in parts])
+        fields["phase"] = tuple(label for part, label in zip(parts, phases, strict=True)
+                                for _ in range(len(part)))
+        return cls(**fields)
+
     def to_csv(self) -> str:
         """The CSV text of ``trajectory.csv`` (full float precision, ``repr`` round-trips)."""
         buffer = io.StringIO()
         writer = csv.writer(buffer, lineterminator="\n")
         columns = self.columns()
-        header = list(CSV_COLUMNS) + (["phase"] if self.phase is not None else [])
+        header = (list(CSV_COLUMNS) + (list(FOOT_COLUMNS) if self.foot is not None else [])
+                  + (["phase"] if self.phase is not None else []))
         writer.writerow(header)
         for i in range(len(self)):
             row = [repr(float(columns[name][i])) for name in CSV_COLUMNS]
+            if self.foot is not None:
+                row += [repr(float(v)) for v in self.foot[i]]
             if self.phase is not None:
                 row.append(self.phase[i])
             writer.writerow(row)
@@ -100,13 +132,17 @@ class Trajectory:
         header = rows[0]
         expected = list(CSV_COLUMNS)
         has_phase = header[-1:] == ["phase"]
-        if header[:len(expected)] != expected or len(header) != len(expected) + has_phase:
-            raise ResultError(f"{source}: unexpected columns {header}; expected {expected}")
+        has_foot = header[len(expected):len(expected) + 3] == list(FOOT_COLUMNS)
+        if header[:len(expected)] != expected or \
+                len(header) != len(expected) + 3 * has_foot + has_phase:
+            raise ResultError(f"{source}: unexpected columns {header}; expected {expected} "
+                              "(then optionally foot_x, foot_y, foot_angle and phase)")
         body = rows[1:]
         if len(body) < 2:
             raise ResultError(f"{source}: needs at least two samples, found {len(body)}")
+        numeric = len(expected) + 3 * has_foot
         try:
-            data = np.array([[float(v) for v in row[:len(expected)]] for row in body])
+            data = np.array([[float(v) for v in row[:numeric]] for row in body])
         except (ValueError, IndexError):
             raise ResultError(f"{source}: a row is incomplete or holds a non-number") from None
         if not np.all(np.isfinite(data[:, 0])):
@@ -122,5 +158,6 @@ class Trajectory:
             com_velocity=np.column_stack([col["com_vx"], col["com_vy"]]),
             zmp_y=col["zmp_y"], momentum=col["momentum"], grf_normal=col["grf_normal"],
             grf_tangential=col["grf_tangential"],
+            foot=data[:, len(expected):numeric] if has_foot else None,
             phase=tuple(row[-1] for row in body) if has_phase else None,
         )

@@ -1,0 +1,136 @@
+"""The whole jump: push-off, flight and landing optimized together; the heuristic's true flight."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from jumpopt.cli import main
+from jumpopt.errors import ProblemError
+from jumpopt.heuristic import plan_heuristic
+from jumpopt.optimizer import CollocationPlanner
+from jumpopt.problem import with_overrides
+from jumpopt.reproduce import case_problem
+from jumpopt.result import PlanResult
+from jumpopt.robot import leg_model
+
+FLIGHT = ["pushoff", "flight"]
+WHOLE = ["pushoff", "flight", "landing"]
+
+
+@pytest.fixture(scope="module")
+def planner():
+    return CollocationPlanner()
+
+
+def jump(case: int, phases, **overrides):
+    return with_overrides(case_problem(case, "exact"),
+                          {"method": "collocation", "phases": phases, **overrides})
+
+
+@pytest.fixture(scope="module", params=[1, 5], ids=["tilt+pi/18", "tilt-pi/18"])
+def whole_jump(request, planner):
+    return planner.solve(jump(request.param, WHOLE))
+
+
+def test_the_optimized_jump_lands_flat_with_the_cog_over_the_foot(whole_jump):
+    assert whole_jump.success, whole_jump.message
+    touchdown = whole_jump.phases["flight"]["touchdown"]
+    assert abs(touchdown["attitude_error"]) < math.radians(1.0)
+    assert touchdown["cog_inside"] and touchdown["cog_margin"] >= 0.01 - 1e-9
+    assert abs(touchdown["toe_height"]) < 1e-9 and abs(touchdown["heel_height"]) < 1e-9
+    impulse = touchdown["impact_impulse"]
+    assert impulse["normal"] > 0 and abs(impulse["tangential"]) <= 0.7 * impulse["normal"] + 1e-9
+
+
+def test_the_flight_is_ballistic_and_conserves_momentum(whole_jump):
+    """To the collocation's accuracy: the CoM on the parabola and L constant."""
+    tr = whole_jump.trajectory.select("flight")
+    t = tr.t - tr.t[0]
+    start, velocity = tr.com[0], tr.com_velocity[0]
+    g = leg_model(whole_jump.problem.robot).gravity
+    assert np.abs(tr.com[:, 0] - (start[0] + velocity[0] * t - 0.5 * g * t**2)).max() < 1e-4
+    assert np.abs(tr.com[:, 1] - (start[1] + velocity[1] * t)).max() < 1e-4
+    assert np.abs(tr.momentum - whole_jump.metrics.momentum_takeoff).max() < 1e-4
+
+
+@pytest.mark.parametrize("case", [1, 5])
+def test_flight_energy_changes_by_the_joints_work(planner, case):
+    """At the knots (where the solution's base velocities are): ΔE = ∫τ·q̇ dt to the trapezoid's
+    accuracy. (With a landing phase the foot is whipped flat in the last interval and the
+    mismatch grows to ~1e-3 J at 30 knots: docs/full_jump.md.)"""
+    result = planner.solve(jump(case, FLIGHT))
+    model = leg_model(result.problem.robot)
+    values = planner.nlp(result.problem).variables.unpack(np.asarray(result.solution["x"]))
+    Q, dQ, tau = values["flight_Q"], values["flight_dQ"], values["flight_tau"]
+    knots = np.linspace(0.0, values["flight_duration"][0, 0], Q.shape[1])
+    energy = [sum(float(e) for e in model.floating.energy(Q[:, k], dQ[:, k])) for k in (0, -1)]
+    power = np.sum(tau * dQ[3:], axis=0)
+    work = float(np.sum((power[1:] + power[:-1]) / 2 * np.diff(knots)))
+    assert energy[1] - energy[0] == pytest.approx(work, abs=2e-4)
+
+
+def test_the_landing_ends_at_rest_within_the_limits(whole_jump):
+    landing = whole_jump.trajectory.select("landing")
+    assert np.abs(landing.qd[-1]).max() < 1e-9
+    limits = [link.limits.torque for link in whole_jump.problem.robot.links]
+    assert np.all(np.abs(landing.tau).max(axis=0) <= np.array(limits) * (1 + 1e-3))
+    summary = whole_jump.phases["landing"]
+    assert summary["zmp_margin"] > 0 and summary["min_normal_force"] > -1e-6
+
+
+def test_a_flight_only_jump_lands_at_the_take_off_height(planner):
+    result = planner.solve(jump(3, FLIGHT))
+    assert result.success
+    touchdown = result.phases["flight"]["touchdown"]
+    assert touchdown["toe_height"] == pytest.approx(0.0, abs=1e-9)
+    assert -1e-9 <= touchdown["heel_height"] <= 0.134 * math.sin(math.radians(0.5)) + 1e-9
+    # the body falls back to its take-off height: about twice v_to/g
+    assert result.phases["flight"]["duration"] > 1.9 * 0.5 / 9.81
+
+
+def test_result_files_carry_the_phases(whole_jump, tmp_path):
+    folder = whole_jump.write(tmp_path / "jump")
+    header = (folder / "trajectory.csv").read_text().splitlines()[0].split(",")
+    assert header[-4:] == ["foot_x", "foot_y", "foot_angle", "phase"]
+    back = PlanResult.read(folder)
+    assert set(back.trajectory.phase) == {"pushoff", "flight", "landing"}
+    assert back.phases == whole_jump.phases
+    # the push-off metrics, as before (NaN where the ZMP never leaves the sole)
+    np.testing.assert_equal(back.metrics.to_dict(), whole_jump.metrics.to_dict())
+
+
+def test_the_heuristic_flies_its_take_off_state(tmp_path):
+    result = plan_heuristic(with_overrides(case_problem(3), {"phases": FLIGHT}))
+    free = result.phases["free_flight"]
+    assert set(free) == {"locked", "eq39", "eq39_printed"}
+    assert abs(result.phases["flight"]["touchdown"]["attitude_error"]) < math.radians(0.1)
+    assert free["locked"]["attitude_error"] > math.radians(3)
+    assert result.trajectory.phase[-1] == "flight"
+
+
+@pytest.mark.parametrize("phases, message", [
+    (["flight", "pushoff"], r"phases: phases must come in the order pushoff, flight, landing"),
+    (["pushoff", "landing"], r"phases: a landing phase needs a flight phase before it"),
+    (["pushoff", "hover"], r"phases: unknown phase\(s\) \['hover'\]"),
+])
+def test_bad_phases_are_refused(phases, message):
+    with pytest.raises(ProblemError, match=message):
+        with_overrides(case_problem(3), {"phases": phases})
+
+
+def test_an_unreachable_landing_plane_is_refused():
+    with pytest.raises(ProblemError, match=r"flight\.landing_height: the foot cannot reach a plane"):
+        with_overrides(case_problem(3), {"phases": FLIGHT, "flight.landing_height": 2.0})
+
+
+def test_the_heuristic_has_no_landing_phase(tmp_path, capsys):
+    import yaml
+
+    problem = with_overrides(case_problem(3), {"phases": WHOLE})
+    path = tmp_path / "p.yaml"
+    path.write_text(yaml.safe_dump(problem.to_data()))
+    assert main(["solve", str(path), "--out", str(tmp_path / "r")]) == 2
+    assert "phases: the paper's heuristic plans no landing phase" in capsys.readouterr().err
