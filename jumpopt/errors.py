@@ -28,3 +28,7 @@ class PostureError(ProblemError):
 
 class ResultError(JumpoptError, ValueError):
     """A result folder is missing files or holds corrupt ones."""
+
+
+class MissingDependencyError(JumpoptError, ImportError):
+    """An optional extra that a command needs is not installed (the message says which to install)."""
