@@ -44,6 +44,84 @@ def _reproduce(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _export_model(args: argparse.Namespace) -> int:
+    from .export import MjcfOptions, export_model
+    from .robot import load_robot
+    from .validation import validate
+
+    robot = load_robot(args.robot)
+    fields = {"tilt": args.tilt, "friction": args.friction, "base": args.base}
+    options = validate(MjcfOptions, {k: v for k, v in fields.items() if v is not None},
+                       "export-model")
+    path = export_model(robot, args.format, args.out, options)
+    print(f"{args.format.upper()} of robot '{robot.name}' (mass {robot.total_mass:.6g} kg, tilt "
+          f"{options.tilt:.6g} rad) written to {path}")
+    return EXIT_OK
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from .sim import SimulationSettings, simulate_folder
+    from .validation import validate
+
+    fields = {"kp": args.kp, "kd": args.kd, "friction": args.friction, "flight": args.flight,
+              "timestep": args.timestep}
+    if args.contact_time_constant is not None:
+        fields["contact"] = {"time_constant": args.contact_time_constant}
+    settings = validate(SimulationSettings, {k: v for k, v in fields.items() if v is not None},
+                        "simulate")
+    report = simulate_folder(args.result, settings, robot_file=args.robot)
+    folder = report.write(args.out or args.result)
+    for check in report.checks:
+        value = "not reached" if check.value is None else f"{check.value:.4g}"
+        print(f"{'pass' if check.passed else 'FAIL'}  {check.name}: {value} "
+              f"(tolerance {check.tolerance:g} {check.unit})")
+    print(f"simulation.json, simulation_trace.csv and simulation.png written to {folder}")
+    return EXIT_OK if report.passed else EXIT_FAILED
+
+
+def _gains(text: str) -> float | list[float]:
+    """``20`` (all joints) or ``20,20,10`` (ankle, knee, hip)."""
+    try:
+        values = [float(part) for part in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a gain: give one number or three "
+                                         "separated by commas (ankle,knee,hip)") from None
+    if len(values) not in (1, 3):
+        raise argparse.ArgumentTypeError(f"{text!r}: give one gain or three (ankle,knee,hip)")
+    return values[0] if len(values) == 1 else values
+
+
+def _add_model_commands(commands) -> None:
+    export = commands.add_parser(
+        "export-model", help="write the leg as MJCF (with its tilted ground) or URDF")
+    export.add_argument("--robot", default="miyadaira2018",
+                        help="robot file, or a built-in robot name (default: miyadaira2018)")
+    export.add_argument("--format", required=True, choices=["mjcf", "urdf"])
+    export.add_argument("--out", required=True, help="file to write")
+    export.add_argument("--tilt", help="the plane's tilt φ (radians, or e.g. 'pi/18', '10 deg')")
+    export.add_argument("--friction", type=float, help="friction coefficient μ (MJCF; default 0.7)")
+    export.add_argument("--base", choices=["planar", "fixed"],
+                        help="MJCF: foot free in the sagittal plane (default) or welded at the toe")
+    export.set_defaults(run=_export_model)
+
+    simulate = commands.add_parser(
+        "simulate", help="play a result folder back in MuJoCo (needs jumpopt[sim]); exit 1 if a "
+                         "check fails")
+    simulate.add_argument("result", help="result folder (trajectory.csv + summary.json)")
+    simulate.add_argument("--out", help="folder for simulation.json, simulation_trace.csv and "
+                                        "simulation.png (default: the result folder)")
+    simulate.add_argument("--robot", help="robot file the plan must match (checked by fingerprint)")
+    simulate.add_argument("--kp", type=_gains, help="PD stiffness [N·m/rad], one or ankle,knee,hip")
+    simulate.add_argument("--kd", type=_gains, help="PD damping [N·m·s/rad], one or ankle,knee,hip")
+    simulate.add_argument("--friction", type=float, help="μ of the sole (default: the problem's)")
+    simulate.add_argument("--flight", choices=["plan", "hold", "counter_rotation"],
+                          help="joint reference after take-off (default: plan)")
+    simulate.add_argument("--timestep", type=float, help="MuJoCo time step [s] (default 1e-4)")
+    simulate.add_argument("--contact-time-constant", type=float,
+                          help="contact solref time constant [s] (default 0.02)")
+    simulate.set_defaults(run=_simulate)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="jumpopt", description="Plan the squat jump of a 3-DOF leg on an inclined plane.")
@@ -59,6 +137,7 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--out", default="results/paper_reproduction",
                            help="folder for table2.csv, table3.csv, table4.csv and report.md")
     reproduce.set_defaults(run=_reproduce)
+    _add_model_commands(commands)
     return parser
 
 

@@ -31,13 +31,14 @@ welded to a ``ground`` link by a fixed joint rotated by −φ), with the joint a
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from .fileio import write_text
 from .robot import JOINTS, RobotSpec
@@ -85,6 +86,14 @@ class MjcfOptions(StrictModel):
     contact: ContactSettings = ContactSettings()
     foot_width: PositiveFloat = 0.04
     foot_thickness: PositiveFloat = 0.01
+
+    @field_validator("tilt")
+    @classmethod
+    def _plausible_tilt(cls, value: float) -> float:
+        if not abs(value) < math.pi / 2:
+            raise ValueError(f"{value!r} rad is not a tilt a foot can stand on (|φ| < π/2); "
+                             "a bare number is in radians: write e.g. '10 deg' for degrees")
+        return value
 
 
 @dataclass(frozen=True)
