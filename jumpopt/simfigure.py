@@ -52,6 +52,16 @@ def simulation_figure(report: SimulationReport):
     force.plot(t, trace.grf_normal[shown], "tab:red", label="MuJoCo N")
     force.plot(t, trace.grf_tangential[shown], "tab:purple", label="MuJoCo F_t")
     force.set_ylabel("ground reaction [N]")
+    zoom = force.inset_axes([0.72, 0.3, 0.27, 0.62])
+    window = (m.takeoff_time_plan - 0.006, m.takeoff_time_plan + 0.003)
+    near, planned = (t >= window[0]) & (t <= window[1]), (plan.t >= window[0])
+    zoom.plot(plan.t[planned], plan.grf_normal[planned], "k--")
+    zoom.plot(t[near], trace.grf_normal[shown][near], "tab:red")
+    if np.isfinite(m.zmp_exit_time_plan):
+        zoom.axvline(m.zmp_exit_time_plan, color="tab:gray", lw=0.8, ls="-.")
+    zoom.set_xlim(*window)
+    zoom.set_title("N near take-off (dash-dot: the plan's\nZMP leaves the sole)", fontsize=6)
+    zoom.tick_params(labelsize=6)
 
     pressure = axes[3]
     heel = -problem.robot.foot.length * abs(np.cos(problem.tilt))

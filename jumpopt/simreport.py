@@ -5,7 +5,8 @@ A :class:`SimulationReport` is plain data (numbers, strings, NumPy arrays and th
 
 * ``simulation.json``: the verdict, one entry per check (value, tolerance, unit, pass), the
   measures of :class:`SimulationMeasures`, the settings, the plan's identity and the versions;
-* ``simulation_trace.csv``: the simulated trajectory at ``record_interval`` (:data:`TRACE_COLUMNS`);
+* ``simulation_trace.csv``: the simulated trajectory at ``record_interval``, and at every step
+  around take-off (:data:`TRACE_COLUMNS`);
 * ``simulation.png``: planned against simulated CoM height, joint angles, ground reaction and
   centre of pressure (:func:`jumpopt.simfigure.simulation_figure`),
 
@@ -147,7 +148,8 @@ class SimulationMeasures:
 
 @dataclass(frozen=True)
 class SimulationTrace:
-    """The simulated trajectory at ``record_interval``: ``t`` (n,) [s], ``q``, ``q_ref``, ``tau``
+    """The simulated trajectory at ``record_interval`` (at every step from 6 ms before to 3 ms
+    after take-off): ``t`` (n,) [s], ``q``, ``q_ref``, ``tau``
     (n, 3), ``com``, ``com_velocity`` (n, 2) in S0, ``grf_normal``, ``grf_tangential`` [N] on the
     tilted plane (as the plan's), ``cop_y`` [m] (NaN in the air), ``foot`` (n, 3) = slide along the
     plane [m], lift along its normal [m], pitch [rad], ``contact`` (n,) bool."""
@@ -390,7 +392,7 @@ def build_report(result: PlanResult, raw: RawRun, settings: SimulationSettings) 
     checks = _checks(measures, settings, rise_plan)
     return SimulationReport(
         plan=result, checks=checks, measures=measures,
-        trace=_trace(raw, normal, tangential, settings),
+        trace=_trace(raw, normal, tangential, settings, _takeoff_window(measures)),
         settings=settings.model_dump(mode="json"), friction=raw.friction,
         stopped_by=raw.stopped_by, mujoco_version=mujoco.__version__, notes=_notes(result, raw),
     )
@@ -446,10 +448,18 @@ def _checks(m: SimulationMeasures, settings: SimulationSettings,
     )
 
 
-def _trace(raw: RawRun, normal: np.ndarray, tangential: np.ndarray,
-           settings: SimulationSettings) -> SimulationTrace:
+def _takeoff_window(m: SimulationMeasures) -> tuple[float, float]:
+    """From 6 ms before the planned take-off to 3 ms after the later of planned and simulated."""
+    later = max(m.takeoff_time_plan, m.takeoff_time or m.takeoff_time_plan)
+    return m.takeoff_time_plan - 6e-3, later + 3e-3
+
+
+def _trace(raw: RawRun, normal: np.ndarray, tangential: np.ndarray, settings: SimulationSettings,
+           window: tuple[float, float]) -> SimulationTrace:
+    """The run at ``record_interval``, and at every step inside ``window`` [s] (around take-off)."""
     stride = max(1, int(round(settings.record_interval / settings.timestep)))
-    keep = np.unique(np.append(np.arange(0, raw.t.size, stride), raw.t.size - 1))
+    near = np.flatnonzero((raw.t >= window[0]) & (raw.t <= window[1]))   # every step near take-off
+    keep = np.unique(np.concatenate([np.arange(0, raw.t.size, stride), near, [raw.t.size - 1]]))
     v = raw.values
     return SimulationTrace(
         t=raw.t[keep], q=v["q"][keep], q_ref=v["q_ref"][keep], tau=v["tau"][keep],
