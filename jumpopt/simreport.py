@@ -58,7 +58,7 @@ class SimulationTolerances(StrictModel):
     * ``slip`` [m]: the sole's largest displacement along the plane before take-off;
     * ``tip`` [m]: the largest gap that opens between the heel or the toe and the plane from t = 0
       to take-off (the foot rolling about its other end);
-    * ``tracking`` [rad]: the largest |q − q_ref| of any joint over the push-off;
+    * ``tracking`` [rad]: the largest |q − q_ref| of any joint over the planned push-off;
     * ``apex``: |apex_sim − apex_plan| ≤ this fraction of the planned rise v_to²/(2g);
     * ``touchdown_attitude`` [rad]: |foot pitch at touchdown − the expected pitch| (0 with the
       eq. 39 correction, the predicted rotation β when the posture is held).
@@ -103,9 +103,12 @@ class SimulationMeasures:
     ``settle_sink`` [m] and ``settle_pitch`` [rad] of the settled contact at t = 0,
     ``heel_unload_time`` [s] the first instant the rear half of the sole carries no load before
     take-off (None if never; compare the plan's ``zmp_exit_time_plan``, when its ZMP reaches the
-    toe), ``normal_at_heel_unload`` N/(M·g) then. Control: ``tracking_error_max``
-    per joint [rad], ``max_abs_torque`` per joint [N·m], ``torque_saturation_fraction`` of push-off
-    steps with a torque at its limit. Ground: ``friction_ratio_max`` max |F_t|/N with N ≥ 10 % M·g.
+    toe), ``normal_at_heel_unload`` N/(M·g) then. Control, over the planned push-off (t = 0 to the
+    earlier of planned and simulated take-off): ``tracking_error_max`` per joint [rad],
+    ``max_abs_torque`` per joint [N·m], ``torque_saturation_fraction`` of the steps with a torque at
+    its limit; ground: ``friction_ratio_max`` max |F_t|/N over the steps with N ≥ 10 % M·g.
+    ``normal_after_plan_max``: the largest N/(M·g) between the planned and the simulated take-off
+    (the foot still on the ground after the plan has ended; None if it left before).
     """
 
     takeoff_time_plan: float
@@ -141,6 +144,7 @@ class SimulationMeasures:
     torque_saturation_fraction: float
     friction_ratio_max: float
     friction_ratio_max_plan: float
+    normal_after_plan_max: float | None
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -167,7 +171,7 @@ class SimulationTrace:
     contact: np.ndarray
 
     def to_csv(self) -> str:
-        """CSV text with :data:`TRACE_COLUMNS` (full precision; NaN written as ``nan``)."""
+        """CSV text with :data:`TRACE_COLUMNS`, 10 significant digits (NaN written as ``nan``)."""
         columns = np.column_stack([self.t, self.q, self.q_ref, self.tau, self.com,
                                    self.com_velocity, self.grf_normal, self.grf_tangential,
                                    self.cop_y, self.foot, self.contact.astype(float)])
@@ -175,7 +179,7 @@ class SimulationTrace:
         writer = csv.writer(buffer, lineterminator="\n")
         writer.writerow(TRACE_COLUMNS)
         for row in columns:
-            writer.writerow([repr(float(v)) for v in row])
+            writer.writerow([format(float(v), ".10g") for v in row])
         return buffer.getvalue()
 
 
@@ -253,7 +257,7 @@ class SimulationReport:
 
             image = self.figure()
             with atomic_path(folder / FIGURE_FILE, suffix=".png") as temporary:
-                image.savefig(temporary, dpi=110)
+                image.savefig(temporary, dpi=100)
             plt.close(image)
         write_json(folder / SIMULATION_FILE, self.to_dict())
         return folder
@@ -328,7 +332,9 @@ def build_report(result: PlanResult, raw: RawRun, settings: SimulationSettings) 
     foot = _foot_motion(values["root"], robot.foot.length, start, stance_end, dt)
     heel_unload = _heel_unload(t, values["heel_force"], start, stance_end)
     heel_index = int(np.searchsorted(t, heel_unload)) if heel_unload is not None else None
-    pushoff = slice(start, stance_end)
+    planned_end = int(np.searchsorted(t, metrics.takeoff_time, side="right"))
+    pushoff = slice(start, min(stance_end, planned_end))          # the planned push-off, on the ground
+    transient = normal[planned_end:stance_end] / weight            # planned → simulated take-off
     error = np.abs(values["q"][pushoff] - values["q_ref"][pushoff])
     limits = np.array([link.limits.torque for link in robot.links])
     torque = np.abs(values["tau"][pushoff])
@@ -388,6 +394,7 @@ def build_report(result: PlanResult, raw: RawRun, settings: SimulationSettings) 
         torque_saturation_fraction=float(np.mean(np.any(torque >= limits - 1e-12, axis=1))),
         friction_ratio_max=float(ratio.max()) if ratio.size else math.nan,
         friction_ratio_max_plan=metrics.friction_ratio_max,
+        normal_after_plan_max=float(transient.max()) if transient.size else None,
     )
     checks = _checks(measures, settings, rise_plan)
     return SimulationReport(
@@ -440,7 +447,7 @@ def _checks(m: SimulationMeasures, settings: SimulationSettings,
         check("no_tip", tip, tol.tip, "m",
               "largest gap between heel or toe and the plane, from t = 0 to take-off"),
         check("tracking", tracking, tol.tracking, "rad",
-              "largest |q − q_ref| of any joint over the push-off"),
+              "largest |q − q_ref| of any joint over the planned push-off"),
         check("apex", apex_error, tol.apex, "fraction",
               "|apex_sim − apex_plan| / (v_to²/2g)"),
         check("touchdown_attitude", attitude, tol.touchdown_attitude, "rad",

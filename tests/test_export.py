@@ -102,8 +102,10 @@ def test_mjcf_dynamics_equal_the_model(robot, model, q, qd, phi):
     sim, data = compiled(robot, tilt=phi)
     set_posture(sim, data, q, qd)
     dofs = [joint_address(sim, name)[1] for name in JOINTS]
-    full = np.zeros((sim.nv, sim.nv))
-    mujoco.mj_fullM(sim, data, full)
+    full, column = np.zeros((sim.nv, sim.nv)), np.zeros(sim.nv)
+    for k, unit in enumerate(np.eye(sim.nv)):   # M·e_k column by column (mj_mulM: stable API)
+        mujoco.mj_mulM(sim, data, column, unit)
+        full[:, k] = column
     q, qd = np.array(q), np.array(qd)
     assert np.max(np.abs(full[np.ix_(dofs, dofs)] - np.asarray(model.mass_matrix(q, phi)))) <= 1e-14
     bias = np.asarray(model.coriolis(q, qd, phi) + model.gravity_torque(q, phi)).ravel()

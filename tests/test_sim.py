@@ -14,7 +14,8 @@ import yaml
 from conftest import PROBLEMS
 from jumpopt.cli import main
 from jumpopt.errors import RobotError
-from jumpopt.planners import solve
+from jumpopt.planners import make_planner, solve
+from jumpopt.problem import load_problem, with_overrides
 from jumpopt.robot import load_robot
 from jumpopt.sim import PlanReference, SimulationSettings, simulate_result
 from jumpopt.simreport import FIGURE_FILE, SIMULATION_FILE, TRACE_COLUMNS, TRACE_FILE
@@ -52,6 +53,14 @@ def slope_slippery(slope_plan):
     mu = 0.15
     assert mu < slope_plan.metrics.friction_ratio_max        # the plan needs tan φ = 0.176
     return simulate_result(slope_plan, SimulationSettings(friction=mu))
+
+
+@pytest.fixture(scope="module")
+def optimized():
+    """The optimizer's plans for the flat case and φ = π/18 (one planner session for both)."""
+    planner = make_planner("collocation")
+    return {path.stem: planner.solve(with_overrides(load_problem(path), {"method": "collocation"}))
+            for path in (FLAT, SLOPE)}
 
 
 @pytest.fixture()
@@ -106,6 +115,24 @@ def test_eq39_as_printed_turns_the_foot_further_and_its_opposite_lands_flat(flat
     flat_counter = simulate_result(flat_plan, SimulationSettings(flight="counter_rotation"))
     assert abs(flat_counter.measures.touchdown_pitch) <= 0.01
     assert flat_counter.passed
+
+
+def test_optimized_plans_pass_every_check(optimized):
+    """The optimizer keeps the ZMP 10 mm inside the sole and L(t_to) = 0: it lands flat too."""
+    for name, plan in optimized.items():
+        assert plan.success, plan.message
+        report = simulate_result(plan)
+        assert report.passed, (name, [c for c in report.checks if not c.passed])
+        assert report.measures.heel_unload_time is None      # the heel stays loaded to take-off
+
+
+def test_on_the_same_ground_the_plan_needing_more_friction_slips(slope_plan, optimized):
+    """At μ = 0.2 on φ = π/18 the heuristic needs tan φ = 0.176 < μ, the optimizer 0.244 > μ."""
+    mu, fast = 0.2, optimized["case01"]
+    assert slope_plan.metrics.friction_ratio_max < mu < fast.metrics.friction_ratio_max
+    held = simulate_result(slope_plan, SimulationSettings(friction=mu))
+    slipped = simulate_result(fast, SimulationSettings(friction=mu))
+    assert held.check("no_slip").passed and not slipped.check("no_slip").passed
 
 
 def test_the_reference_is_the_plan_at_its_samples(flat_plan):
