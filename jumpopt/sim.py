@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 
 from .errors import MissingDependencyError, ResultError, RobotError
 from .export import BODIES, ROOT_JOINTS, ContactSettings, MjcfOptions, mjcf_text
@@ -47,7 +47,7 @@ class SimulationSettings(StrictModel):
       applies to all three);
     * ``timestep`` [s] of MuJoCo's integrator (the controller runs at every step);
     * ``settle_time`` [s]: the leg rests at the initial posture this long before the plan starts;
-    * ``flight``: the joint reference once the foot has left the ground after the plan's end:
+    * ``flight``: the joint reference after the plan's end (its planned take-off):
       ``plan`` (the plan's landing correction of the ankle, eq. 39 as jumpopt computes it,
       ``landing.ankle_correction`` = −β), ``hold`` (the plan's last posture) or
       ``counter_rotation`` (the ankle moves by +β, which turns the foot back by the body's predicted
@@ -74,6 +74,14 @@ class SimulationSettings(StrictModel):
     flight_confirmation: PositiveFloat = 0.005
     record_interval: PositiveFloat = 1e-3
     tolerances: SimulationTolerances = SimulationTolerances()
+
+    @model_validator(mode="after")
+    def _resolved_contact(self) -> SimulationSettings:
+        if self.contact.time_constant < 2.0 * self.timestep:
+            raise ValueError(f"contact.time_constant ({self.contact.time_constant} s) must be at least "
+                             f"twice the timestep ({self.timestep} s): MuJoCo would stiffen it "
+                             "silently; lower the timestep")
+        return self
 
     @field_validator("kp", "kd", mode="before")
     @classmethod

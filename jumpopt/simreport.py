@@ -253,12 +253,9 @@ class SimulationReport:
         folder.mkdir(parents=True, exist_ok=True)
         write_text(folder / TRACE_FILE, self.trace.to_csv())
         if figure:
-            import matplotlib.pyplot as plt
-
-            image = self.figure()
+            image = self.figure()          # a bare Figure: no pyplot state to close
             with atomic_path(folder / FIGURE_FILE, suffix=".png") as temporary:
                 image.savefig(temporary, dpi=100)
-            plt.close(image)
         write_json(folder / SIMULATION_FILE, self.to_dict())
         return folder
 

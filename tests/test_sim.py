@@ -228,9 +228,15 @@ def test_cli_simulate_without_mujoco(monkeypatch, capsys, plan_folder):
                          r"pip install 'jumpopt\[sim\]'")
 
 
-def test_cli_simulate_bad_settings(capsys, plan_folder):
-    code, _, err = run(["simulate", plan_folder, "--timestep", "-1"], capsys)
-    one_error(code, err, r"simulate: timestep: Input should be greater than 0")
+@pytest.mark.parametrize("args, pattern", [
+    (["--timestep", "-1"], r"simulate: timestep: Input should be greater than 0"),
+    (["--timestep", "0.02"], r"simulate: contact\.time_constant \(0\.02 s\) must be at least twice "
+                             r"the timestep"),
+    (["--kd", "1,2,-3"], r"simulate: kd\[2\]: Input should be greater than or equal to 0"),
+])
+def test_cli_simulate_bad_settings(capsys, plan_folder, args, pattern):
+    code, _, err = run(["simulate", plan_folder, *args], capsys)
+    one_error(code, err, pattern)
 
 
 def test_cli_export_model_writes_loadable_files(tmp_path, capsys):
