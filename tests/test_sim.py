@@ -15,7 +15,7 @@ from conftest import PROBLEMS
 from jumpopt.cli import main
 from jumpopt.errors import RobotError
 from jumpopt.planners import make_planner, solve
-from jumpopt.problem import load_problem, with_overrides
+from jumpopt.problem import load_problem
 from jumpopt.robot import load_robot
 from jumpopt.sim import PlanReference, SimulationSettings, simulate_result
 from jumpopt.simreport import FIGURE_FILE, SIMULATION_FILE, TRACE_COLUMNS, TRACE_FILE
@@ -59,8 +59,8 @@ def slope_slippery(slope_plan):
 def optimized():
     """The optimizer's plans for the flat case and φ = π/18 (one planner session for both)."""
     planner = make_planner("collocation")
-    return {path.stem: planner.solve(with_overrides(load_problem(path), {"method": "collocation"}))
-            for path in (FLAT, SLOPE)}
+    return {name: planner.solve(load_problem(PROBLEMS / "optimized" / f"{name}.yaml"))
+            for name in ("case03", "case01")}
 
 
 @pytest.fixture()
