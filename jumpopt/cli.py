@@ -118,7 +118,7 @@ def _add_model_commands(commands) -> None:
     simulate.add_argument("--kp", type=_gains, help="PD stiffness [N·m/rad], one or ankle,knee,hip")
     simulate.add_argument("--kd", type=_gains, help="PD damping [N·m·s/rad], one or ankle,knee,hip")
     simulate.add_argument("--friction", type=float, help="μ of the sole (default: the problem's)")
-    simulate.add_argument("--flight", choices=["plan", "hold", "counter_rotation"],
+    simulate.add_argument("--flight", choices=["plan", "hold", "eq39_printed"],
                           help="joint reference after take-off (default: plan)")
     simulate.add_argument("--timestep", type=float, help="MuJoCo time step [s] (default 1e-4)")
     simulate.add_argument("--contact-time-constant", type=float,

@@ -48,10 +48,10 @@ class SimulationSettings(StrictModel):
     * ``timestep`` [s] of MuJoCo's integrator (the controller runs at every step);
     * ``settle_time`` [s]: the leg rests at the initial posture this long before the plan starts;
     * ``flight``: the joint reference after the plan's end (its planned take-off):
-      ``plan`` (the plan's landing correction of the ankle, eq. 39 as jumpopt computes it,
-      ``landing.ankle_correction`` = −β), ``hold`` (the plan's last posture) or
-      ``counter_rotation`` (the ankle moves by +β, which turns the foot back by the body's predicted
-      rotation β in MODEL.md's convention); see :class:`FlightReference`;
+      ``plan`` (the plan's landing correction of the ankle, eq. 39 with the sign that levels the
+      foot, ``landing.ankle_correction`` = +β), ``hold`` (the plan's last posture) or
+      ``eq39_printed`` (the ankle moves by −β, as eq. 39 is printed, which turns the foot further
+      instead of back); see :class:`FlightReference`;
     * ``friction``: μ of the sole on the plane; ``None`` takes the problem's ``friction_coefficient``;
     * ``contact``: MuJoCo's soft-contact parameters (:class:`jumpopt.export.ContactSettings`);
     * ``max_flight_time`` [s]: the run stops this long after the plan's end if the leg has not
@@ -67,7 +67,7 @@ class SimulationSettings(StrictModel):
     kd: Gains = (1.0, 1.0, 1.0)
     timestep: PositiveFloat = 1e-4
     settle_time: NonNegative = 0.1
-    flight: Literal["plan", "hold", "counter_rotation"] = "plan"
+    flight: Literal["plan", "hold", "eq39_printed"] = "plan"
     friction: PositiveFloat | None = None
     contact: ContactSettings = ContactSettings()
     max_flight_time: PositiveFloat = 1.0
@@ -228,7 +228,7 @@ class FlightReference:
             return cls("hold", result.trajectory.q[-1], 0.0, 1.0, 0.0)
         beta = landing.rotation
         change, expected = {"plan": (landing.ankle_correction, 0.0), "hold": (0.0, beta),
-                            "counter_rotation": (beta, 0.0)}[mode]
+                            "eq39_printed": (-landing.ankle_correction, 0.0)}[mode]   # meant to land flat
         return cls(mode, result.trajectory.q[-1], change, landing.flight_time, expected)
 
     def at(self, elapsed: float) -> tuple[np.ndarray, np.ndarray]:

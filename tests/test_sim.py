@@ -106,15 +106,16 @@ def test_held_posture_lands_rotated_by_the_bodys_rotation(flat_held):
     assert m.flight_rotation == pytest.approx(m.flight_rotation_plan, rel=0.2)
 
 
-def test_eq39_as_printed_turns_the_foot_further_and_its_opposite_lands_flat(flat, flat_held,
-                                                                              flat_plan):
-    """The paper's θ3 − β adds to the body's rotation in MODEL.md's convention; θ3 + β cancels it."""
-    assert flat_plan.landing.ankle_correction < 0
-    assert flat.measures.touchdown_pitch > 1.5 * flat_held.measures.touchdown_pitch > 0
-    assert not flat.check("touchdown_attitude").passed
-    flat_counter = simulate_result(flat_plan, SimulationSettings(flight="counter_rotation"))
-    assert abs(flat_counter.measures.touchdown_pitch) <= 0.01
-    assert flat_counter.passed
+def test_the_levelling_correction_lands_flat_and_eq39_as_printed_does_not(flat, flat_held,
+                                                                            flat_plan):
+    """θ3 + β (the plan's correction) cancels the body's rotation in MODEL.md's convention; the
+    paper's printed θ3 − β adds to it."""
+    assert flat_plan.landing.ankle_correction > 0
+    assert abs(flat.measures.touchdown_pitch) <= 0.01
+    assert flat.check("touchdown_attitude").passed
+    printed = simulate_result(flat_plan, SimulationSettings(flight="eq39_printed"))
+    assert printed.measures.touchdown_pitch > 1.5 * flat_held.measures.touchdown_pitch > 0
+    assert not printed.check("touchdown_attitude").passed
 
 
 def test_optimized_plans_pass_every_check(optimized):
@@ -188,7 +189,7 @@ def one_error(code, err, pattern):
 
 def test_cli_simulate_writes_the_report(tmp_path, capsys, plan_folder):
     code, out, _ = run(["simulate", plan_folder, "--out", tmp_path / "out", "--flight",
-                        "counter_rotation", "--robot", PROBLEMS / "robots" / "miyadaira2018.yaml"],
+                        "plan", "--robot", PROBLEMS / "robots" / "miyadaira2018.yaml"],
                        capsys)
     assert code == 0 and "pass  no_slip" in out
     assert (tmp_path / "out" / SIMULATION_FILE).is_file()
