@@ -44,6 +44,45 @@ def _reproduce(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _compare(args: argparse.Namespace) -> int:
+    from .compare import compare, select_variants
+    from .problem import load_problem
+
+    names = [n.strip() for n in args.variants.split(",")] if args.variants else None
+    comparison = compare(load_problem(Path(args.problem)), select_variants(names),
+                         samples=args.samples)
+    comparison.write(args.out, figures=not args.no_figures)
+    failed = []
+    for name, result in comparison.plans.items():
+        m = result.metrics
+        torque = ", ".join(f"{k} {v:.4f}" for k, v in m.max_abs_torque.to_dict().items())
+        print(f"{name}: {result.method} {result.status}; peak |τ| [N·m] {torque}; ZMP margin "
+              f"{1e3 * m.zmp_margin:+.2f} mm; L(t_to) {m.momentum_takeoff:+.5f} kg·m²/s")
+        if not result.success:
+            failed.append(f"{name}: {result.message or result.status}")
+    print(f"written to {args.out} (comparison.md, comparison.csv, comparison.json, figures, plans/)")
+    for line in failed:
+        print(f"jumpopt: plan failed: {line}", file=sys.stderr)
+    return EXIT_FAILED if failed else EXIT_OK
+
+
+def _plot(args: argparse.Namespace) -> int:
+    from .plots import write_figures
+    from .result import PlanResult
+
+    folders = [Path(f) for f in args.results]
+    results = {}
+    for folder in folders:
+        label = folder.resolve().name
+        if label in results:
+            label = str(folder)
+        results[label] = PlanResult.read(folder)
+    out = Path(args.out) if args.out else folders[0]
+    written = write_figures(results, out, animation=not args.no_animation)
+    print(f"{len(written)} figure files written to {out}")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="jumpopt", description="Plan the squat jump of a 3-DOF leg on an inclined plane.")
@@ -59,6 +98,26 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--out", default="results/paper_reproduction",
                            help="folder for table2.csv, table3.csv, table4.csv and report.md")
     reproduce.set_defaults(run=_reproduce)
+
+    comparison = commands.add_parser(
+        "compare", help="plan one problem with the heuristic (with and without the y_CoM "
+        "adjustment) and the optimizer; judge them by one metric code; write tables and figures")
+    comparison.add_argument("problem", help="problem YAML file (the base of every variant)")
+    comparison.add_argument("--out", required=True, help="comparison folder to write")
+    comparison.add_argument("--variants", default=None,
+                            help="comma-separated standard variants (default: heuristic,"
+                            "heuristic_adjusted,optimized)")
+    comparison.add_argument("--samples", type=int, default=2001,
+                            help="uniform instants of the dense grid every plan is judged on")
+    comparison.add_argument("--no-figures", action="store_true", help="write the tables only")
+    comparison.set_defaults(run=_compare)
+
+    plot = commands.add_parser("plot", help="draw the figures of result folders from their files")
+    plot.add_argument("results", nargs="+", help="result folders (several are overlaid)")
+    plot.add_argument("--out", default=None, help="folder for the figures (default: the first "
+                      "result folder)")
+    plot.add_argument("--no-animation", action="store_true", help="skip the animated GIF")
+    plot.set_defaults(run=_plot)
     return parser
 
 

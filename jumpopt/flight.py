@@ -6,10 +6,18 @@ angle γ(t) = γ(t_to) + ω·t from the vertical (eqs. 27–28). The fall time s
 landing position follows from eqs. 37–38, and the ankle angle is corrected by the body's rotation
 (eq. 39) so that the sole lands flat.
 
-Two misprints of the paper are corrected here (MODEL.md §2): eq. 36 lacks the t of the velocity
-term, and the ground-height term of eq. 33 is **+tan φ**·(…) for θ1 = −φ − π/2. A horizontal
-take-off velocity v_y (zero in the paper) is carried along consistently: y_CoM(t) = y_CoM(t_to) +
-v_y·t; with v_y = 0 every formula is the paper's.
+Three misprints of the paper are corrected here: eq. 36 lacks the t of the velocity term, the
+ground-height term of eq. 33 is **+tan φ**·(…) for θ1 = −φ − π/2 (both MODEL.md §2), and eq. 39's
+sign. β = ω·t_flight is a rotation in the sense of jumpopt's angles (L and ω about +z, the sense in
+which γ grows in eqs. 27–28 and the ankle moves back in eq. 37, as Table II's landing values need).
+Joints held, the body and the foot turn by +β, which tilts the sole toe-down by β (the paper's
+Fig. 7: "the toe touches the ground before the heel"). The shank's angle to the sole is θ3, so the
+sole lands flat when the ankle opens by the same amount: θ3(t_at) = θ3(t_to) **+** β. The printed
+θ3(t_to) − β would tilt the sole by 2β. (:func:`flight_path` shows both; a test checks it with the
+model's kinematics.)
+
+A horizontal take-off velocity v_y (zero in the paper) is carried along consistently:
+y_CoM(t) = y_CoM(t_to) + v_y·t; with v_y = 0 every formula is the paper's.
 """
 
 from __future__ import annotations
@@ -30,8 +38,9 @@ class Landing:
     * ``ankle_y``: ankle's horizontal position at touchdown, y_Tob(t_at) of Table II (eq. 37);
     * ``flight_time`` = ``rise_time`` + ``fall_time`` (eqs. 30, 33, 34);
     * ``rotation``: β(t_flight) = ω·t_flight, the body's rotation in the air (eq. 28);
-    * ``ankle_correction``: the change of θ3 that lands the sole flat, −β (eq. 39);
-    * ``corrected_ankle_angle``: θ3(t_at) = θ3(t_to) − β (eq. 39);
+    * ``ankle_correction``: the change of θ3 that lands the sole flat, +β (eq. 39, sign corrected:
+      see the module docstring);
+    * ``corrected_ankle_angle``: θ3(t_at) = θ3(t_to) + β (eq. 39);
     * ``toe_y``, ``heel_y``: the landed foot's extent; ``cog_y`` the CoG's projection at touchdown;
       ``stable``: the CoG lies between heel and toe; ``stability_margin``: its distance to the nearer;
     * ``com_ankle_distance`` l_CoM_Tob (eq. 26), ``gamma_takeoff`` γ(t_to) (eq. 27),
@@ -128,8 +137,79 @@ def paper_landing_estimate(model: LegModel, phi: float, q: np.ndarray, qd: np.nd
     margin = min(toe_y - com_y, com_y - heel_y)
     return Landing(
         ankle_y=ankle_y, ankle_x=ankle_x, flight_time=flight, rise_time=rise, fall_time=fall,
-        rotation=beta, ankle_correction=-beta, corrected_ankle_angle=float(q[0]) - beta,
+        rotation=beta, ankle_correction=beta, corrected_ankle_angle=float(q[0]) + beta,
         toe_y=toe_y, heel_y=heel_y, cog_y=com_y, stable=bool(margin >= 0.0),
         stability_margin=margin, com_ankle_distance=distance, gamma_takeoff=gamma_to,
         angular_velocity=omega, inertia_takeoff=inertia,
     )
+
+
+def landing_attitude_errors(model: LegModel, phi: float, q: np.ndarray,
+                            landing: Landing) -> tuple[float, float]:
+    """The sole's angle to the ground at touchdown [rad], as the paper's estimate predicts it:
+    (joints held at take-off, ankle corrected by eq. 39). Positive: the toe lands first.
+
+    ``q`` (3,): the take-off joint angles. The paper's flight is rigid: held joints, the sole turns
+    with the body by β, so the first value is β. The correction opens the ankle by β in flight; the
+    paper neglects the foot's reaction (its Δθ_body = 0.043·Δθ_foot). With the momentum about the
+    CoM conserved, L = I'·α̇ + b·θ̇3 with α the sole's angle and b = ∂L/∂θ̇3 (the fixed-base momentum
+    of a unit ankle rate), so turning the ankle by Δθ3 turns the sole by −(b/I')·Δθ3 besides ω·t.
+    To first order (I' and b at the take-off posture) the corrected sole lands at β·(1 − b/I').
+    The true free-flight motion is another model's job; this is the estimate's own residual.
+    """
+    inertia = float(model.inertia_com(q, phi))
+    ankle_share = float(model.momentum(q, np.array([1.0, 0.0, 0.0]), phi)) / inertia
+    beta = landing.rotation
+    return beta, beta * (1.0 - ankle_share)
+
+
+@dataclass(frozen=True)
+class FlightPath:
+    """The paper's estimated flight, sampled (eqs. 28, 35–39), in S0 of the take-off foot [m].
+
+    * ``t`` (n,): time since take-off [s], within [0, t_flight];
+    * ``com`` (n, 2): the CoM's ballistic path (eqs. 35–36);
+    * ``held`` (n, 2, 7): points with the joints held at take-off, the body turned rigidly by
+      β(t) = ω·t about the CoM (eqs. 37–38 for the ankle): toe, sole end, ankle, knee, hip, trunk
+      tip (the columns of :meth:`LegModel.joint_positions`), then the heel;
+    * ``corrected`` (n, 2, 7): the same with the ankle opened by β(t) as it goes (eq. 39, applied
+      gradually): the body above the ankle as ``held``, the sole parallel to the ground.
+    """
+
+    t: np.ndarray
+    com: np.ndarray
+    held: np.ndarray
+    corrected: np.ndarray
+
+
+def _with_heel(model: LegModel, joints: np.ndarray) -> np.ndarray:
+    """Append the heel, l_foot from the toe along the sole, to joint positions (2, 6) → (2, 7)."""
+    sole = joints[:, 1] - joints[:, 0]
+    heel = joints[:, 0] + sole * (model.foot_length / np.linalg.norm(sole))
+    return np.column_stack([joints, heel])
+
+
+def flight_path(model: LegModel, phi: float, q: np.ndarray, com_velocity: np.ndarray,
+                landing: Landing, t: np.ndarray) -> FlightPath:
+    """Sample the paper's flight estimate at ``t`` (n,) [s] after take-off.
+
+    ``q`` (3,) and ``com_velocity`` (2,) are the take-off joint angles and CoM velocity (x, y);
+    ``landing`` the estimate made from them (:func:`paper_landing_estimate`).
+    """
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    g = model.gravity
+    start = _with_heel(model, np.asarray(model.joint_positions(q, phi)))
+    com_start = np.asarray(model.com(q, phi)).ravel()
+    v_up, v_side = float(com_velocity[0]), float(com_velocity[1])
+    com = np.column_stack([com_start[0] + v_up * t - 0.5 * g * t**2, com_start[1] + v_side * t])
+    held, corrected = [], []
+    for time, centre in zip(t, com, strict=True):
+        beta = landing.angular_velocity * time
+        rotation = np.array([[math.cos(beta), -math.sin(beta)], [math.sin(beta), math.cos(beta)]])
+        turned = rotation @ (start - com_start[:, None]) + centre[:, None]
+        opened = np.asarray(q, dtype=float) + np.array([beta, 0.0, 0.0])
+        flat = _with_heel(model, np.asarray(model.joint_positions(opened, phi)))
+        flat = flat + (turned[:, 2] - flat[:, 2])[:, None]      # the ankle where eqs. 37–38 put it
+        held.append(turned)
+        corrected.append(flat)
+    return FlightPath(t=t, com=com, held=np.array(held), corrected=np.array(corrected))

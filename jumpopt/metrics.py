@@ -2,23 +2,33 @@
 
 :func:`evaluate_samples` turns sampled joint motion (q, q̇, q̈ at times t) into the full trajectory
 table through the symbolic model (torques by inverse dynamics, CoM, ZMP, momentum, ground
-reaction); :func:`summarize` turns a trajectory table into the push-off metrics. Both planners call
-these two functions and nothing else, so their numbers compare fairly.
+reaction); :func:`summarize` turns a trajectory table into the push-off and landing metrics. Both
+planners call these two functions and nothing else, so their numbers compare fairly.
+
+:func:`evaluate_dense` judges a plan between its samples: it interpolates the sampled motion
+(quintic Hermite through q, q̇, q̈ at every sample, :func:`interpolate_motion`) onto a dense grid
+and evaluates the model there, so that a ZMP or torque excursion between an optimizer's knots is
+seen. The comparison harness (:mod:`jumpopt.compare`) judges every plan this way.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
+from .errors import PostureError
+from .flight import Landing, landing_attitude_errors, paper_landing_estimate
 from .problem import MetricSettings
 from .robot import JOINTS, LegModel
 from .trajectory import Trajectory
 
 #: The paper's stability margin is read at the last of its 30 samples before take-off (MODEL.md §3).
 PAPER_MARGIN_FRACTION = 1.0 - 1.0 / 29.0
+#: Uniform instants of the dense grid on which :func:`evaluate_dense` judges a plan (0.1 ms apart
+#: for the paper's 0.21 s push-off); the plan's own samples are added to them.
+DENSE_SAMPLES = 2001
 
 
 @dataclass(frozen=True)
@@ -60,7 +70,20 @@ class Metrics:
     * ``min_normal_force`` [N]: the smallest normal force over the push-off before take-off;
     * ``zmp_exit_time`` [s]: the first instant the ZMP leaves the sole before take-off (linear
       interpolation between samples; NaN if it never does), and ``zmp_exit_normal_ratio`` the
-      normal force then, as a fraction of M·g.
+      normal force then, as a fraction of M·g;
+    * ``rms_torque`` [N·m]: per joint, √(∫τ² dt / t_to) (trapezoidal rule over the samples);
+    * ``work`` [J]: per joint, the net mechanical work ∫τ·q̇ dt; ``positive_work`` [J]: per joint,
+      ∫max(τ·q̇, 0) dt (what a motor that cannot recover energy spends); ``positive_work_total``
+      their sum over the joints;
+    * landing, from the paper's flight estimate of the take-off sample (:mod:`jumpopt.flight`,
+      eqs. 26–39): ``flight_rotation`` β = ω·t_flight [rad] (eq. 28); ``landing_attitude_error``
+      [rad], the sole's angle to the ground at touchdown with the joints held at their take-off
+      angles (= β in the paper's rigid-body estimate; > 0: the toe lands first);
+      ``landing_attitude_error_corrected`` [rad], the same with the ankle correction of eq. 39
+      applied in flight, i.e. what the paper's neglect of the foot's reaction leaves (first order,
+      :func:`jumpopt.flight.landing_attitude_errors`); ``landing_stable``: the CoG's projection
+      lies inside the landed foot; ``landing_margin`` [m], its distance to the nearer edge
+      (negative outside). NaN (and not stable) when the plan does not take off upwards.
     """
 
     takeoff_time: float
@@ -78,18 +101,25 @@ class Metrics:
     zmp_force_threshold: float
     zmp_exit_time: float
     zmp_exit_normal_ratio: float
+    rms_torque: JointValues
+    work: JointValues
+    positive_work: JointValues
+    positive_work_total: float
+    flight_rotation: float
+    landing_attitude_error: float
+    landing_attitude_error_corrected: float
+    landing_stable: bool
+    landing_margin: float
 
     def to_dict(self) -> dict[str, object]:
         return asdict(self)
 
     @classmethod
     def from_dict(cls, data: dict[str, object]) -> Metrics:
-        joint_fields = {"peak_torque", "peak_velocity", "peak_acceleration", "max_abs_torque",
-                        "max_abs_velocity"}
         values = {}
-        for name in cls.__dataclass_fields__:
-            value = data[name]
-            values[name] = JointValues(**value) if name in joint_fields else value
+        for item in fields(cls):
+            value = data[item.name]
+            values[item.name] = JointValues(**value) if item.type == "JointValues" else value
         return cls(**values)
 
 
@@ -155,12 +185,31 @@ def paper_margin(trajectory: Trajectory, probe: Trajectory | None = None) -> flo
     return float(-np.interp(instant, trajectory.t[before], trajectory.zmp_y[before]))
 
 
+def integrate(values: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """∫ values dt over the samples by the trapezoidal rule; ``values`` (n,) or (n, k), ``t`` (n,)."""
+    values = np.asarray(values, dtype=float)
+    steps = np.diff(t).reshape((-1,) + (1,) * (values.ndim - 1))
+    return np.sum(0.5 * (values[1:] + values[:-1]) * steps, axis=0)
+
+
+def takeoff_landing(model: LegModel, phi: float, trajectory: Trajectory) -> Landing | None:
+    """The paper's landing estimate from the take-off (last) sample; None if there is no flight."""
+    try:
+        return paper_landing_estimate(model, phi, trajectory.q[-1], trajectory.qd[-1],
+                                      trajectory.com_velocity[-1])
+    except PostureError:      # the CoM does not leave the ground upwards, or never lands
+        return None
+
+
 def summarize(model: LegModel, phi: float, trajectory: Trajectory, settings: MetricSettings,
-              probe: Trajectory | None = None) -> Metrics:
-    """The push-off metrics of ``trajectory`` (its last sample is the take-off instant).
+              probe: Trajectory | None = None, landing: Landing | None = None) -> Metrics:
+    """The push-off and landing metrics of ``trajectory`` (its last sample is the take-off instant).
 
     ``probe``: the plan evaluated at t_to·(1 − 1/29) for the paper-style margin (optional).
+    ``landing``: the paper's landing estimate of the take-off sample; computed here when not given.
     """
+    if landing is None:
+        landing = takeoff_landing(model, phi, trajectory)
     weight = model.total_mass * model.gravity
     loaded = trajectory.grf_normal >= settings.zmp_force_threshold * weight
     heel_y, toe_y = model.support_interval(phi)
@@ -184,8 +233,151 @@ def summarize(model: LegModel, phi: float, trajectory: Trajectory, settings: Met
         zmp_force_threshold=settings.zmp_force_threshold,
         zmp_exit_time=exit_time,
         zmp_exit_normal_ratio=exit_ratio,
+        **_effort(trajectory),
+        **_landing_metrics(model, phi, trajectory, landing),
     )
 
 
-__all__ = ["JOINTS", "JointValues", "Metrics", "evaluate_samples", "signed_peak", "summarize",
-           "support_margin", "paper_margin", "zmp_exit"]
+def _effort(trajectory: Trajectory) -> dict[str, object]:
+    """RMS torque, net and positive mechanical work per joint (trapezoidal rule)."""
+    t = trajectory.t
+    duration = float(t[-1] - t[0])
+    power = trajectory.tau * trajectory.qd                       # (n, 3) [W]
+    positive = integrate(np.maximum(power, 0.0), t)
+    return {
+        "rms_torque": JointValues.from_array(np.sqrt(integrate(trajectory.tau**2, t) / duration)),
+        "work": JointValues.from_array(integrate(power, t)),
+        "positive_work": JointValues.from_array(positive),
+        "positive_work_total": float(positive.sum()),
+    }
+
+
+def _landing_metrics(model: LegModel, phi: float, trajectory: Trajectory,
+                     landing: Landing | None) -> dict[str, object]:
+    if landing is None:
+        return {"flight_rotation": math.nan, "landing_attitude_error": math.nan,
+                "landing_attitude_error_corrected": math.nan, "landing_stable": False,
+                "landing_margin": math.nan}
+    held, corrected = landing_attitude_errors(model, phi, trajectory.q[-1], landing)
+    return {"flight_rotation": landing.rotation, "landing_attitude_error": held,
+            "landing_attitude_error_corrected": corrected, "landing_stable": landing.stable,
+            "landing_margin": landing.stability_margin}
+
+
+# --------------------------------------------------------------------------------------------
+# Judging a plan between its samples
+# --------------------------------------------------------------------------------------------
+#: The quintic Hermite basis on s ∈ [0, 1]: coefficients of s⁰…s⁵ of the polynomials that weigh
+#: Δq = q1 − q0, h·q̇0, h²·q̈0, h·q̇1 and h²·q̈1 (q(s) = q0 + Σ weight·basis; h the interval).
+_QUINTIC_HERMITE = (
+    (0.0, 0.0, 0.0, 10.0, -15.0, 6.0),
+    (0.0, 1.0, 0.0, -6.0, 8.0, -3.0),
+    (0.0, 0.0, 0.5, -1.5, 1.5, -0.5),
+    (0.0, 0.0, 0.0, -4.0, 7.0, -3.0),
+    (0.0, 0.0, 0.0, 0.5, -1.0, 0.5),
+)
+
+
+def _derivative(coefficients: tuple[float, ...], order: int) -> tuple[float, ...]:
+    for _ in range(order):
+        coefficients = tuple(k * c for k, c in enumerate(coefficients))[1:]
+    return coefficients
+
+
+def _horner(coefficients: tuple[float, ...], s: np.ndarray) -> np.ndarray:
+    value = np.full_like(s, coefficients[-1])
+    for c in reversed(coefficients[:-1]):
+        value = value * s + c
+    return value
+
+
+def interpolate_motion(t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                       instants: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The sampled motion at ``instants`` (m,), by quintic Hermite interpolation.
+
+    ``t`` (n,) increasing [s]; ``q``, ``qd``, ``qdd`` (n, 3). On each interval the polynomial
+    matches q, q̇ and q̈ at both ends, so the interpolant is C² and exact for quintic motion; its
+    own first and second derivatives are returned as q̇ and q̈ (each (m, 3)). Instants that
+    coincide with a sample return that sample's values exactly. ``instants`` must lie in
+    [t[0], t[-1]]. The arithmetic is element by element, so an instant's values do not depend on
+    which other instants are asked for.
+    """
+    t, instants = np.asarray(t, dtype=float), np.asarray(instants, dtype=float)
+    if instants.min() < t[0] or instants.max() > t[-1]:
+        raise ValueError("interpolation instants must lie within the sampled interval")
+    k = np.clip(np.searchsorted(t, instants, side="right") - 1, 0, len(t) - 2)
+    h = (t[k + 1] - t[k])[:, None]
+    s = (instants - t[k]) / h[:, 0]
+    weights = (q[k + 1] - q[k], h * qd[k], h**2 * qdd[k], h * qd[k + 1], h**2 * qdd[k + 1])
+    values = []
+    for order in range(3):
+        total = q[k].copy() if order == 0 else np.zeros_like(q[k])
+        for basis, weight in zip(_QUINTIC_HERMITE, weights, strict=True):
+            total = total + _horner(_derivative(basis, order), s)[:, None] * weight
+        values.append(total / h**order)
+    nearest = np.clip(np.searchsorted(t, instants), 0, len(t) - 1)
+    hit = t[nearest] == instants
+    for array, sampled in zip(values, (q, qd, qdd), strict=True):
+        array[hit] = sampled[nearest[hit]]
+    return values[0], values[1], values[2]
+
+
+def dense_instants(t: np.ndarray, samples: int = DENSE_SAMPLES) -> np.ndarray:
+    """The dense grid of a plan sampled at ``t`` (n,), increasing: every sample of ``t``, plus
+    ``samples`` uniform instants over [t[0], t[-1]] and the paper's margin instant t_to·(1 − 1/29),
+    leaving out those closer than 1e-9·(t[-1] − t[0]) to a sample."""
+    t = np.asarray(t, dtype=float)
+    extra = np.append(np.linspace(t[0], t[-1], samples), float(t[-1]) * PAPER_MARGIN_FRACTION)
+    extra = extra[(extra > t[0]) & (extra < t[-1])]
+    upper = np.clip(np.searchsorted(t, extra), 1, len(t) - 1)
+    nearest = np.minimum(np.abs(extra - t[upper - 1]), np.abs(t[upper] - extra))
+    return np.union1d(t, extra[nearest > 1e-9 * float(t[-1] - t[0])])
+
+
+def evaluate_dense(model: LegModel, phi: float, trajectory: Trajectory, settings: MetricSettings,
+                   samples: int = DENSE_SAMPLES) -> Trajectory:
+    """The plan's motion between its samples, evaluated on a dense grid.
+
+    The sampled q, q̇, q̈ are interpolated (:func:`interpolate_motion`) and the model evaluated
+    (torque by inverse dynamics, eq. 7: the torque the interpolated motion needs, which equals the
+    plan's own torque at samples where the plan satisfies the dynamics) at :func:`dense_instants`
+    and at every instant where the normal force crosses ``settings.zmp_force_threshold``·M·g (found
+    by bisection, the loaded side kept). The ZMP margin and the friction ratio are minima and
+    maxima over the samples above that force, and the ZMP runs away steeply as the force falls, so
+    they are read at the boundary itself rather than at whichever sample lies nearest to it.
+    """
+    instants = dense_instants(trajectory.t, samples)
+    dense = _evaluate_at(model, phi, trajectory, instants)
+    crossings = _force_crossings(model, phi, trajectory, dense,
+                                 settings.zmp_force_threshold * model.total_mass * model.gravity)
+    if crossings.size == 0:
+        return dense
+    return _evaluate_at(model, phi, trajectory, np.union1d(instants, crossings))
+
+
+def _evaluate_at(model: LegModel, phi: float, trajectory: Trajectory,
+                 instants: np.ndarray) -> Trajectory:
+    motion = interpolate_motion(trajectory.t, trajectory.q, trajectory.qd, trajectory.qdd, instants)
+    return evaluate_samples(model, phi, instants, *motion)
+
+
+def _force_crossings(model: LegModel, phi: float, trajectory: Trajectory, dense: Trajectory,
+                     force: float, iterations: int = 60) -> np.ndarray:
+    """Instants where the interpolated motion's normal force crosses ``force`` [N]: for each dense
+    interval whose ends lie on both sides, the end of a bisection on the side N ≥ ``force``."""
+    loaded = dense.grf_normal >= force
+    change = np.flatnonzero(loaded[1:] != loaded[:-1])
+    if change.size == 0:
+        return np.empty(0)
+    inside = np.where(loaded[change], dense.t[change], dense.t[change + 1])
+    outside = np.where(loaded[change], dense.t[change + 1], dense.t[change])
+    for _ in range(iterations):
+        middle = 0.5 * (inside + outside)
+        above = _evaluate_at(model, phi, trajectory, middle).grf_normal >= force
+        inside, outside = np.where(above, middle, inside), np.where(above, outside, middle)
+    return inside
+
+
+__all__ = ["DENSE_SAMPLES", "JOINTS", "JointValues", "Metrics", "dense_instants", "evaluate_dense",
+           "evaluate_samples", "integrate", "interpolate_motion", "paper_margin", "signed_peak",
+           "summarize", "support_margin", "takeoff_landing", "zmp_exit"]

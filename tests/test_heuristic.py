@@ -146,7 +146,7 @@ def test_flat_case_flight_estimate():
     assert landing.fall_time == pytest.approx(0.0561, abs=5e-5)
     assert landing.rotation == pytest.approx(0.0618, abs=5e-5)
     assert landing.ankle_y == pytest.approx(-0.1029, abs=5e-5)
-    assert landing.ankle_correction == -landing.rotation
+    assert landing.ankle_correction == landing.rotation   # eq. 39, sign corrected (flight.py)
     assert landing.stable and landing.heel_y < landing.cog_y < landing.toe_y
 
 

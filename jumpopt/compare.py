@@ -1,0 +1,324 @@
+"""The comparison harness: one problem, several plan variants, judged by one metric code.
+
+:func:`compare` plans a base problem with each :class:`~jumpopt.variants.PlanVariant` (by default
+:data:`~jumpopt.variants.STANDARD_VARIANTS`: the paper's heuristic without and with the y_CoM
+adjustment, and the optimizer), judges every plan on the same dense grid
+(:func:`jumpopt.judge.judge`) and returns a :class:`Comparison`. :meth:`Comparison.write` writes a
+folder::
+
+    comparison.json   the base problem, the variants, every plan's metrics and gains
+    comparison.csv    one row per plan (every scalar of PlanResult.flat_row, then the gains)
+    comparison.md     the headline metrics side by side, with each plan's gain over the baseline
+    plans/NAME/       each plan's result folder (its own samples, its judged metrics)
+    *.png, *.pdf, jump.gif   the figures of jumpopt.plots
+
+The gain of a plan over the baseline is, for a metric where less is better, (|b| − |p|)/|b|, and
+where more is better (margins), (p − b)/|b|: positive always means better. It is undefined (NaN)
+when the baseline is 0.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from . import __version__
+from .errors import ProblemError, ResultError
+from .fileio import write_json, write_text
+from .judge import judge
+from .metrics import DENSE_SAMPLES
+from .planners import Planner, make_planner
+from .problem import JumpProblem, problem_from_data
+from .result import PlanResult
+from .robot import JOINTS
+from .variants import STANDARD_VARIANTS, PlanVariant
+
+COMPARISON_FILE = "comparison.json"
+TABLE_FILE = "comparison.csv"
+REPORT_FILE = "comparison.md"
+PLANS_FOLDER = "plans"
+
+
+@dataclass(frozen=True)
+class MetricColumn:
+    """A headline metric: its key in :meth:`PlanResult.flat_row`, how to print it, which way is better.
+
+    ``scale`` turns the SI value into ``unit``; ``better`` is ``lower`` (compared by magnitude),
+    ``higher`` or None (no gain, e.g. the take-off time); ``digits`` after the decimal point.
+    """
+
+    key: str
+    label: str
+    unit: str
+    scale: float = 1.0
+    better: Literal["lower", "higher"] | None = "lower"
+    digits: int = 4
+
+    def gain(self, value: float, baseline: float) -> float:
+        """Relative gain of ``value`` over ``baseline`` (positive: better); NaN when undefined."""
+        if self.better is None or not (math.isfinite(value) and math.isfinite(baseline)):
+            return math.nan
+        if baseline == 0.0:
+            return 0.0 if value == 0.0 else math.nan
+        if self.better == "lower":
+            return (abs(baseline) - abs(value)) / abs(baseline)
+        return (value - baseline) / abs(baseline)
+
+
+_DEG = 180.0 / math.pi
+#: The metrics of comparison.md, in order (comparison.csv holds every metric).
+HEADLINE: tuple[MetricColumn, ...] = (
+    MetricColumn("takeoff_time", "take-off time", "ms", 1e3, None, 2),
+    *(MetricColumn(f"max_abs_torque.{j}", f"peak |τ| {j}", "N·m") for j in JOINTS),
+    *(MetricColumn(f"rms_torque.{j}", f"RMS τ {j}", "N·m") for j in JOINTS),
+    MetricColumn("positive_work_total", "positive work, all joints", "J"),
+    *(MetricColumn(f"max_abs_velocity.{j}", f"peak |q̇| {j}", "rad/s", digits=3) for j in JOINTS),
+    MetricColumn("zmp_margin", "ZMP margin while N ≥ threshold", "mm", 1e3, "higher", 2),
+    MetricColumn("zmp_margin_paper", "ZMP margin, paper style (t_to·28/29)", "mm", 1e3, "higher", 2),
+    MetricColumn("friction_ratio_max", "required friction, max |F_t|/N", "", digits=4),
+    MetricColumn("momentum_takeoff", "L about the CoM at take-off", "kg·m²/s", digits=5),
+    MetricColumn("flight_rotation", "flight rotation β", "deg", _DEG, digits=3),
+    MetricColumn("landing_attitude_error", "landing sole tilt, joints held", "deg", _DEG, digits=3),
+    MetricColumn("landing_attitude_error_corrected", "landing sole tilt, eq. 39 correction", "deg",
+                 _DEG, digits=4),
+    MetricColumn("landing_margin", "landing CoG margin in the foot", "mm", 1e3, "higher", 2),
+)
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Plans of one base problem, judged on one dense grid.
+
+    ``results[i]`` is the judged plan of ``variants[i]``; ``baseline`` names the variant that the
+    gains are relative to; ``dense_samples`` the uniform instants of the grid.
+    """
+
+    problem: JumpProblem
+    variants: tuple[PlanVariant, ...]
+    results: tuple[PlanResult, ...]
+    baseline: str
+    dense_samples: int = DENSE_SAMPLES
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(v.name for v in self.variants)
+
+    def result(self, name: str) -> PlanResult:
+        """The judged plan of the variant called ``name``."""
+        if name not in self.names:
+            raise KeyError(f"no plan named {name!r}; plans are {list(self.names)}")
+        return self.results[self.names.index(name)]
+
+    @property
+    def plans(self) -> dict[str, PlanResult]:
+        """The judged plans by variant name, in order."""
+        return dict(zip(self.names, self.results, strict=True))
+
+    def gains(self) -> dict[str, dict[str, float]]:
+        """Per plan, the gain of each headline metric over the baseline (see the module docstring)."""
+        base = self.result(self.baseline).flat_row()
+        out = {}
+        for name, result in self.plans.items():
+            row = result.flat_row()
+            out[name] = {c.key: c.gain(float(row[c.key]), float(base[c.key])) for c in HEADLINE
+                         if c.better is not None}
+        return out
+
+    def rows(self) -> list[dict[str, Any]]:
+        """One flat row per plan: ``plan``, every scalar of :meth:`PlanResult.flat_row`, the gains."""
+        gains = self.gains()
+        return [{"plan": name, **result.flat_row(),
+                 **{f"gain.{key}": value for key, value in gains[name].items()}}
+                for name, result in self.plans.items()]
+
+    def to_data(self) -> dict[str, Any]:
+        """The content of comparison.json."""
+        return {
+            "jumpopt_version": __version__,
+            "problem_hash": self.problem.digest(),
+            "baseline": self.baseline,
+            "dense_samples": self.dense_samples,
+            "variants": [v.model_dump(mode="json") for v in self.variants],
+            "plans": {row["plan"]: row for row in self.rows()},
+            "problem": self.problem.to_data(),
+        }
+
+    def to_csv(self) -> str:
+        """The text of comparison.csv: a header, then one row per plan (empty cell for NaN/None)."""
+        rows = self.rows()
+        header = list(dict.fromkeys(key for row in rows for key in row))
+        buffer = io.StringIO()
+        writer = csv.writer(buffer, lineterminator="\n")
+        writer.writerow(header)
+        for row in rows:
+            writer.writerow([_csv_cell(row.get(key)) for key in header])
+        return buffer.getvalue()
+
+    def to_markdown(self) -> str:
+        """The text of comparison.md."""
+        return _markdown(self)
+
+    def write(self, folder: str | Path, figures: bool = True) -> Path:
+        """Write the comparison folder (see the module docstring); return its path."""
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        for name, result in self.plans.items():
+            result.write(folder / PLANS_FOLDER / name)
+        write_text(folder / TABLE_FILE, self.to_csv())
+        write_text(folder / REPORT_FILE, self.to_markdown())
+        if figures:
+            from .plots import write_figures  # matplotlib only when figures are asked for
+
+            write_figures(self.plans, folder)
+        write_json(folder / COMPARISON_FILE, self.to_data())
+        return folder
+
+    @classmethod
+    def read(cls, folder: str | Path) -> Comparison:
+        """Read a folder written by :meth:`write`; :class:`ResultError` names a missing or bad file."""
+        folder = Path(folder)
+        path = folder / COMPARISON_FILE
+        if not path.is_file():
+            raise ResultError(f"{path}: missing (not a comparison folder)")
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+            problem = problem_from_data(data["problem"], f"{path}: problem")
+            variants = tuple(PlanVariant.model_validate(v) for v in data["variants"])
+            baseline, samples = data["baseline"], int(data["dense_samples"])
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise ResultError(f"{path}: not valid JSON ({exc})") from None
+        except ProblemError as exc:
+            raise ResultError(str(exc)) from None
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ResultError(f"{path}: missing or malformed entry {exc}") from None
+        results = tuple(PlanResult.read(folder / PLANS_FOLDER / v.name) for v in variants)
+        return cls(problem=problem, variants=variants, results=results, baseline=baseline,
+                   dense_samples=samples)
+
+
+def compare(problem: JumpProblem, variants: tuple[PlanVariant, ...] = STANDARD_VARIANTS,
+            baseline: str | None = None, samples: int = DENSE_SAMPLES) -> Comparison:
+    """Plan ``problem`` with each variant and judge every plan on one dense grid.
+
+    One planner session per method is shared by the variants that use it. ``baseline`` names the
+    variant the gains are relative to (default ``heuristic`` when there is one, else the first).
+    A planner that fails returns a result with ``success`` False, which is compared like any
+    other; bad input raises :class:`ProblemError`.
+    """
+    names = [v.name for v in variants]
+    if not names:
+        raise ProblemError("variants: at least one plan variant is needed")
+    duplicates = sorted({n for n in names if names.count(n) > 1})
+    if duplicates:
+        raise ProblemError(f"variants: names must be unique, repeated: {duplicates}")
+    if baseline is None:
+        baseline = "heuristic" if "heuristic" in names else names[0]
+    elif baseline not in names:
+        raise ProblemError(f"baseline: {baseline!r} is not one of the variants {names}")
+    sessions: dict[str, Planner] = {}
+    results = []
+    for variant in variants:
+        planned = variant.apply(problem)
+        if planned.method not in sessions:
+            sessions[planned.method] = make_planner(planned.method)
+        results.append(judge(sessions[planned.method].solve(planned), samples))
+    return Comparison(problem=problem, variants=tuple(variants), results=tuple(results),
+                      baseline=baseline, dense_samples=samples)
+
+
+def select_variants(names: list[str] | None) -> tuple[PlanVariant, ...]:
+    """The standard variants called ``names`` (all of them for None), in the order given."""
+    if names is None:
+        return STANDARD_VARIANTS
+    known = {v.name: v for v in STANDARD_VARIANTS}
+    unknown = [n for n in names if n not in known]
+    if unknown:
+        raise ProblemError(f"variants: unknown variant(s) {unknown}; the standard variants are "
+                           f"{list(known)}")
+    return tuple(known[n] for n in names)
+
+
+# --------------------------------------------------------------------------------------------
+# comparison.md
+# --------------------------------------------------------------------------------------------
+def _csv_cell(value: Any) -> str:
+    """A CSV cell: floats in full precision (``repr``), NaN and None empty."""
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return ""
+    return repr(float(value)) if isinstance(value, float) else str(value)
+
+
+def _number(value: Any, column: MetricColumn) -> str:
+    if value is None or not math.isfinite(float(value)):
+        return "—"
+    return f"{float(value) * column.scale:.{column.digits}f}"
+
+
+def _percent(value: float) -> str:
+    return "—" if not math.isfinite(value) else f"{100 * value:+.1f} %"
+
+
+def _plan_status(result: PlanResult) -> str:
+    text = result.status if result.success else f"FAILED ({result.status})"
+    iterations = result.solver.get("iterations")
+    return f"{result.method}: {text}" + (f", {iterations} iterations" if iterations is not None else "")
+
+
+def _markdown(comparison: Comparison) -> str:
+    problem, base = comparison.problem, comparison.baseline
+    plans = comparison.plans
+    gains = comparison.gains()
+    others = [name for name in plans if name != base]
+    threshold = problem.metrics.zmp_force_threshold
+    lines = [
+        f"# Comparison: {problem.name or 'problem'}",
+        "",
+        f"Tilt φ = {problem.tilt:.6g} rad ({math.degrees(problem.tilt):.3g}°), take-off speed "
+        f"{problem.takeoff_velocity:g} m/s, θ5 {problem.initial_hip_angle:.4g} → "
+        f"{problem.final_hip_angle:.4g} rad, y_CoM {problem.com_y:g} m, μ = "
+        f"{problem.friction_coefficient:g}.",
+        "",
+        f"Every plan is judged by the same metric code on the same dense grid "
+        f"({comparison.dense_samples} uniform instants, plus the plan's own samples and the instants "
+        f"where the normal force crosses {threshold:g}·M·g), from its saved samples alone. The ZMP "
+        f"margin is taken while N ≥ {threshold:g}·M·g; negative means the ZMP leaves the sole. "
+        f"Gains are relative to `{base}`; positive is better (less torque, work, speed, friction, "
+        "momentum and tilt; more margin).",
+        "",
+        "| plan | variant | status |",
+        "|---|---|---|",
+    ]
+    for variant, result in zip(comparison.variants, comparison.results, strict=True):
+        overrides = ", ".join(f"`{k}: {v}`" for k, v in variant.overrides.items()) or "—"
+        lines.append(f"| {variant.name} | {overrides} | {_plan_status(result)} |")
+    header = ["metric", "unit", base]
+    for name in others:
+        header += [name, "gain"]
+    lines += ["", "| " + " | ".join(header) + " |",
+              "|---|---|" + "---:|" * (len(header) - 2)]
+    rows = {name: result.flat_row() for name, result in plans.items()}
+    for column in HEADLINE:
+        cells = [column.label.replace("|", "\\|"), column.unit, _number(rows[base][column.key], column)]
+        for name in others:
+            cells.append(_number(rows[name][column.key], column))
+            cells.append(_percent(gains[name].get(column.key, math.nan)))
+        lines.append("| " + " | ".join(cells) + " |")
+    stable = ["landing stable (CoG over the landed foot)", "",
+              _yes(rows[base]["landing_stable"])]
+    for name in others:
+        stable += [_yes(rows[name]["landing_stable"]), ""]
+    lines += ["| " + " | ".join(stable) + " |", ""]
+    lines.append("Landing values come from the paper's flight estimate (eqs. 26–39) of each plan's "
+                 "take-off state. The sole tilt with the joints held equals β there (a rigid body); "
+                 "with eq. 39's ankle correction (θ3 + β, sign corrected) what remains is the "
+                 "foot's reaction, which the paper neglects. See docs/comparison.md.")
+    return "\n".join(lines) + "\n"
+
+
+def _yes(value: Any) -> str:
+    return "yes" if value is True else "no"

@@ -1,0 +1,453 @@
+"""Figures of one or more plans, overlaid: passive functions from results to matplotlib figures.
+
+Every ``*_figure`` function takes a list of :class:`PlottedPlan` (from :func:`plotted_plans`) and
+returns a :class:`matplotlib.figure.Figure`; nothing is shown and nothing global is set (figures are
+made with the Agg canvas, not pyplot). :func:`write_figures` writes them all, as PNG and PDF, and
+:func:`write_animation` an animated GIF (matplotlib's Pillow writer); each file is written to a
+temporary name and renamed, so an image is never half written. matplotlib is imported only here,
+and only when a figure is made.
+
+The curves are the plans' motion on the dense grid the metrics are judged on
+(:func:`jumpopt.judge.dense_motion`); plans sampled in the paper's mode are drawn at their samples.
+Axes: time in ms; positions in mm, horizontal y (from the toe) against height x, as MODEL.md.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .fileio import atomic_path
+from .flight import FlightPath, flight_path
+from .judge import dense_motion, judge
+from .metrics import DENSE_SAMPLES
+from .result import PlanResult
+from .robot import JOINTS, LegModel, leg_model
+from .trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+#: Figure files written by :func:`write_figures` (stems; each as .png and .pdf), and the GIF.
+FIGURES = ("overview", "joint_angles", "joint_velocities", "joint_accelerations", "joint_torques",
+           "zmp_momentum", "ground_reaction", "flight", "pushoff_strip")
+ANIMATION = "jump.gif"
+_STYLES = ("-", "--", "-.", ":")
+_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
+_JOINT_SYMBOLS = {"ankle": "θ3", "knee": "θ4", "hip": "θ5"}
+_QUANTITIES = {   # trajectory field: (title, symbol prefix/suffix, unit)
+    "q": ("Joint angles", "", "rad"),
+    "qd": ("Joint velocities (paper Fig. 10)", "d/dt ", "rad/s"),
+    "qdd": ("Joint accelerations (paper Fig. 11)", "d²/dt² ", "rad/s²"),
+    "tau": ("Joint torques (paper Fig. 9)", "τ ", "N·m"),
+}
+
+
+@dataclass(frozen=True)
+class PlottedPlan:
+    """A plan ready to draw: its label, its judged result, its dense motion and its model."""
+
+    label: str
+    result: PlanResult
+    motion: Trajectory
+    model: LegModel
+    color: str
+    style: str
+
+    @property
+    def phi(self) -> float:
+        return self.result.problem.tilt
+
+    @property
+    def weight(self) -> float:
+        """Body weight M·g [N]."""
+        return self.model.total_mass * self.model.gravity
+
+    def line(self) -> dict[str, object]:
+        return {"color": self.color, "linestyle": self.style, "label": self.label}
+
+
+def plotted_plans(results: Mapping[str, PlanResult],
+                  samples: int = DENSE_SAMPLES) -> list[PlottedPlan]:
+    """Judge each result (by label) on the dense grid and keep its dense motion for drawing."""
+    plans = []
+    for k, (label, result) in enumerate(results.items()):
+        if result.problem.evaluation.mode == "paper":
+            motion, judged = result.trajectory, result
+        else:
+            motion = dense_motion(result, samples)
+            judged = judge(result, samples, motion)
+        plans.append(PlottedPlan(label=label, result=judged, motion=motion,
+                                 model=leg_model(result.problem.robot),
+                                 color=_COLORS[k % len(_COLORS)], style=_STYLES[k % len(_STYLES)]))
+    return plans
+
+
+# --------------------------------------------------------------------------------------------
+# Plumbing
+# --------------------------------------------------------------------------------------------
+def new_figure(width: float, height: float, layout: str | None = "constrained") -> Figure:
+    """A figure on the Agg canvas, outside pyplot (no global state, never shown)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(width, height), layout=layout)
+    FigureCanvasAgg(figure)
+    return figure
+
+
+def save_figure(figure: Figure, target: str | Path, dpi: int = 150) -> Path:
+    """Write ``figure`` to ``target`` (format from its suffix) atomically; return the path."""
+    target = Path(target)
+    with atomic_path(target, suffix=target.suffix) as temporary:
+        figure.savefig(temporary, dpi=dpi)
+    return target
+
+
+def _ms(t: np.ndarray) -> np.ndarray:
+    return 1e3 * np.asarray(t)
+
+
+def _takeoff_marks(axes: Axes, plans: Sequence[PlottedPlan]) -> None:
+    for plan in plans:
+        axes.axvline(_ms(plan.motion.t[-1]), color=plan.color, linewidth=0.6, linestyle=":")
+
+
+# --------------------------------------------------------------------------------------------
+# Time series
+# --------------------------------------------------------------------------------------------
+def joint_figure(plans: Sequence[PlottedPlan], quantity: str) -> Figure:
+    """One panel per joint of ``quantity`` (``q``, ``qd``, ``qdd`` or ``tau``) against time."""
+    title, prefix, unit = _QUANTITIES[quantity]
+    figure = new_figure(11.0, 3.4)
+    axes = figure.subplots(1, 3, sharex=True)
+    for k, joint in enumerate(JOINTS):
+        for plan in plans:
+            axes[k].plot(_ms(plan.motion.t), getattr(plan.motion, quantity)[:, k], **plan.line())
+        axes[k].set_title(f"{joint} ({_JOINT_SYMBOLS[joint]})")
+        axes[k].set_xlabel("t [ms]")
+        axes[k].set_ylabel(f"{prefix}{_JOINT_SYMBOLS[joint]} [{unit}]")
+        axes[k].grid(alpha=0.3)
+        _takeoff_marks(axes[k], plans)
+    axes[0].legend(fontsize=8)
+    figure.suptitle(title)
+    return figure
+
+
+def _zmp_panel(axes: Axes, plans: Sequence[PlottedPlan]) -> None:
+    """ZMP against the sole's extent; the band of the optimizer's required margin hatched."""
+    first = plans[0]
+    heel, toe = (1e3 * v for v in first.model.support_interval(first.phi))
+    band = 1e3 * first.result.problem.collocation.zmp_margin
+    axes.axhspan(heel, toe, color="0.9", label="sole (eq. 25)")
+    for low, high in ((heel, heel + band), (toe - band, toe)):
+        axes.axhspan(low, high, facecolor="none", edgecolor="0.6", hatch="///", linewidth=0)
+    axes.axhline(toe, color="0.4", linewidth=0.8)
+    axes.axhline(heel, color="0.4", linewidth=0.8)
+    for plan in plans:
+        motion, metrics = plan.motion, plan.result.metrics
+        threshold = metrics.zmp_force_threshold * plan.weight
+        loaded = motion.grf_normal >= threshold
+        shown = motion.grf_normal >= 0.02 * plan.weight
+        axes.plot(_ms(motion.t), np.where(shown, 1e3 * motion.zmp_y, np.nan),
+                  color=plan.color, linestyle=plan.style,
+                  label=f"{plan.label} (margin {1e3 * metrics.zmp_margin:+.1f} mm)")
+        if loaded.any():
+            last = np.flatnonzero(loaded)[-1]
+            axes.plot(_ms(motion.t[last]), 1e3 * motion.zmp_y[last], marker="x", color=plan.color)
+    axes.set_ylim(heel - 40.0, toe + 40.0)
+    axes.set_ylabel("y_ZMP [mm]")
+    axes.set_title(f"ZMP (× : N falls to {plans[0].result.metrics.zmp_force_threshold:g}·M·g; "
+                   f"hatched: {band:g} mm margin band)", fontsize=9)
+    axes.grid(alpha=0.3)
+
+
+def _momentum_panel(axes: Axes, plans: Sequence[PlottedPlan]) -> None:
+    for plan in plans:
+        axes.plot(_ms(plan.motion.t), plan.motion.momentum, **plan.line())
+        axes.plot(_ms(plan.motion.t[-1]), plan.motion.momentum[-1], marker="o", color=plan.color)
+    axes.axhline(0.0, color="0.5", linewidth=0.6)
+    axes.set_ylabel("L about the CoM [kg·m²/s]")
+    axes.grid(alpha=0.3)
+
+
+def zmp_momentum_figure(plans: Sequence[PlottedPlan]) -> Figure:
+    """The ZMP against the foot's extent with the margin band, and the momentum (paper Fig. 8)."""
+    figure = new_figure(7.5, 6.5)
+    top, bottom = figure.subplots(2, 1, sharex=True)
+    _zmp_panel(top, plans)
+    top.legend(fontsize=8, loc="lower left")
+    _momentum_panel(bottom, plans)
+    bottom.set_xlabel("t [ms]")
+    bottom.set_title("Angular momentum about the CoM (● take-off)", fontsize=9)
+    figure.suptitle("ZMP and angular momentum (paper Fig. 8)")
+    return figure
+
+
+def _normal_panel(axes: Axes, plans: Sequence[PlottedPlan]) -> None:
+    for plan in plans:
+        axes.plot(_ms(plan.motion.t), plan.motion.grf_normal / plan.weight, **plan.line())
+    axes.axhline(plans[0].result.metrics.zmp_force_threshold, color="0.4", linewidth=0.8,
+                 linestyle="--", label="margin threshold")
+    axes.set_ylabel("N / (M·g)")
+    axes.grid(alpha=0.3)
+
+
+def ground_reaction_figure(plans: Sequence[PlottedPlan]) -> Figure:
+    """Normal force, and the friction ratio |F_t|/N the plan needs against μ."""
+    figure = new_figure(7.5, 6.0)
+    top, bottom = figure.subplots(2, 1, sharex=True)
+    _normal_panel(top, plans)
+    top.legend(fontsize=8)
+    top.set_title("Normal ground force (to the tilted plane)", fontsize=9)
+    for plan in plans:
+        motion = plan.motion
+        loaded = motion.grf_normal >= plan.result.metrics.zmp_force_threshold * plan.weight
+        ratio = np.where(loaded, np.abs(motion.grf_tangential) / np.where(loaded, motion.grf_normal, 1.0),
+                         np.nan)
+        bottom.plot(_ms(motion.t), ratio, **plan.line())
+    problem = plans[0].result.problem
+    bottom.axhline(problem.friction_coefficient, color="k", linewidth=1.0,
+                   label=f"μ = {problem.friction_coefficient:g} (friction_coefficient)")
+    bottom.axhline(abs(math.tan(problem.tilt)), color="0.4", linewidth=0.8, linestyle=":",
+                   label=f"tan|φ| = {abs(math.tan(problem.tilt)):.4f} (paper eq. 16)")
+    bottom.set_ylim(0.0, max(1.1 * problem.friction_coefficient, 0.05))
+    bottom.set_ylabel("|F_t| / N")
+    bottom.set_xlabel("t [ms]")
+    bottom.set_title("Friction ratio needed (while N ≥ threshold)", fontsize=9)
+    bottom.legend(fontsize=8)
+    bottom.grid(alpha=0.3)
+    figure.suptitle("Ground reaction")
+    return figure
+
+
+def overview_figure(plans: Sequence[PlottedPlan]) -> Figure:
+    """The headline: joint torques (top row); ZMP, momentum and normal force (bottom row)."""
+    figure = new_figure(13.0, 7.0)
+    axes = figure.subplots(2, 3)
+    for k, joint in enumerate(JOINTS):
+        for plan in plans:
+            peak = getattr(plan.result.metrics.max_abs_torque, joint)
+            axes[0, k].plot(_ms(plan.motion.t), plan.motion.tau[:, k], color=plan.color,
+                            linestyle=plan.style, label=f"{plan.label} (peak |τ| {peak:.3f})")
+        axes[0, k].set_title(f"torque, {joint} ({_JOINT_SYMBOLS[joint]})", fontsize=10)
+        axes[0, k].set_ylabel("τ [N·m]")
+        axes[0, k].legend(fontsize=7)
+        axes[0, k].grid(alpha=0.3)
+    _zmp_panel(axes[1, 0], plans)
+    axes[1, 0].legend(fontsize=7, loc="lower left")
+    _momentum_panel(axes[1, 1], plans)
+    axes[1, 1].set_title("angular momentum about the CoM", fontsize=10)
+    _normal_panel(axes[1, 2], plans)
+    axes[1, 2].set_title("normal ground force", fontsize=10)
+    for ax in axes[1]:
+        ax.set_xlabel("t [ms]")
+    problem = plans[0].result.problem
+    figure.suptitle(f"{problem.name or 'plan'}: φ = {math.degrees(problem.tilt):.3g}°, "
+                    f"v_to = {problem.takeoff_velocity:g} m/s")
+    return figure
+
+
+# --------------------------------------------------------------------------------------------
+# Geometry: flight, stick figures, animation
+# --------------------------------------------------------------------------------------------
+def plan_flight(plan: PlottedPlan, count: int = 9) -> FlightPath | None:
+    """The paper's flight estimate of ``plan`` sampled at ``count`` instants (None: no flight)."""
+    landing = plan.result.landing
+    if landing is None:
+        return None
+    motion = plan.result.trajectory
+    t = np.linspace(0.0, landing.flight_time, count)
+    return flight_path(plan.model, plan.phi, motion.q[-1], motion.com_velocity[-1], landing, t)
+
+
+def _ground(axes: Axes, phi: float, y_from: float, y_to: float, offset: float = 0.0,
+            **style: object) -> None:
+    """The inclined ground through the toe (x = y·tan φ) over [y_from, y_to] [m], drawn in mm and
+    shifted by ``offset`` [m] along y."""
+    y = np.array([y_from, y_to])
+    axes.plot(1e3 * (y + offset), 1e3 * y * math.tan(phi),
+              **({"color": "0.3", "linewidth": 1.5} | style))
+
+
+def flight_figure(plans: Sequence[PlottedPlan], count: int = 9) -> Figure:
+    """The foot in flight, with the joints held and with the eq. 39 correction (paper Fig. 7)."""
+    figure = new_figure(5.0 * len(plans) + 1.0, 4.6)
+    axes = np.atleast_1d(figure.subplots(1, len(plans), squeeze=False)[0])
+    for ax, plan in zip(axes, plans, strict=True):
+        path = plan_flight(plan, count)
+        if path is None:
+            ax.text(0.5, 0.5, "no flight: the plan does not take off", ha="center",
+                    transform=ax.transAxes)
+            continue
+        for which, color, style in (("held", "tab:red", "--"), ("corrected", "tab:blue", "-")):
+            points = 1e3 * getattr(path, which)            # (n, 2, 7), see FlightPath
+            for k in range(points.shape[0]):
+                foot = points[k][:, [6, 0, 1, 2]]            # heel, toe, sole end, ankle
+                ax.plot(foot[1, :2], foot[0, :2], color=color, linestyle=style, linewidth=1.2,
+                        alpha=0.35 + 0.65 * k / max(points.shape[0] - 1, 1))
+                ax.plot(foot[1, 2:], foot[0, 2:], color=color, linewidth=0.8, alpha=0.6)
+            ax.plot(points[:, 1, 0], points[:, 0, 0], color=color, linestyle=style, linewidth=0.8,
+                    label="sole and toe path, "
+                    + ("joints held" if which == "held" else "eq. 39 correction"))
+        ankle_path = 1e3 * path.held[:, :, 2]
+        ax.plot(ankle_path[:, 1], ankle_path[:, 0], color="k", linewidth=0.8, label="ankle path")
+        every = 1e3 * np.concatenate([path.held[:, :, [0, 6]], path.corrected[:, :, [0, 6]]], axis=2)
+        low, high = every[:, 1].min() - 25.0, every[:, 1].max() + 25.0
+        _ground(ax, plan.phi, low / 1e3, high / 1e3, label="ground")
+        landing, metrics = plan.result.landing, plan.result.metrics
+        ax.set_title(f"{plan.label}: β = {math.degrees(landing.rotation):.2f}°, sole tilt "
+                     f"{math.degrees(metrics.landing_attitude_error):.2f}° held, "
+                     f"{math.degrees(metrics.landing_attitude_error_corrected):.3f}° corrected",
+                     fontsize=8)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("y [mm]")
+        ax.set_ylabel("x [mm]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper right")
+    figure.suptitle("Foot trajectory in flight, without and with the ankle correction (paper Fig. 7)")
+    return figure
+
+
+def _draw_posture(ax: Axes, joints: np.ndarray, heel: np.ndarray, offset: float, color: str) -> None:
+    """Links (toe → … → trunk tip) and the sole (toe → heel), shifted by ``offset`` in y [m]."""
+    y, x = 1e3 * (joints[1] + offset), 1e3 * joints[0]
+    ax.plot([1e3 * (heel[1] + offset), y[0]], [1e3 * heel[0], x[0]], color=color, linewidth=2.0)
+    ax.plot(y, x, color=color, linewidth=1.6, marker="o", markersize=2.5)
+
+
+def pushoff_strip_figure(plans: Sequence[PlottedPlan], step: float = 0.02,
+                         spacing: float = 0.16) -> Figure:
+    """The push-off as stick figures every ``step`` s, side by side ``spacing`` m apart, one row
+    per plan, on the inclined ground; ● CoM, ▲ ZMP (hollow when outside the sole or N < threshold)."""
+    counts = [int(math.floor(p.motion.t[-1] / step)) + 2 for p in plans]
+    extent = (max(counts) - 1) * spacing + 0.2                      # y range of a row [m]
+    width = min(1.5 + 2.4 * extent / 0.62, 24.0)                    # a row is ~0.62 m tall
+    figure = new_figure(width, 3.2 * len(plans))
+    axes = figure.subplots(len(plans), 1, squeeze=False)[:, 0]
+    for ax, plan, count in zip(axes, plans, counts, strict=True):
+        motion = plan.motion
+        instants = np.append(np.arange(count - 1) * step, motion.t[-1])
+        instants = instants[instants <= motion.t[-1]]
+        heel_y, toe_y = plan.model.support_interval(plan.phi)
+        threshold = plan.result.metrics.zmp_force_threshold * plan.weight
+        for k, instant in enumerate(instants):
+            i = int(np.argmin(np.abs(motion.t - instant)))
+            joints = np.asarray(plan.model.joint_positions(motion.q[i], plan.phi))
+            sole = joints[:, 1] - joints[:, 0]
+            heel = joints[:, 0] + sole * plan.model.foot_length / np.linalg.norm(sole)
+            offset = k * spacing
+            _ground(ax, plan.phi, heel_y - 0.02, toe_y + 0.03, offset)
+            _draw_posture(ax, joints, heel, offset, plan.color)
+            com = motion.com[i]
+            ax.plot(1e3 * (com[1] + offset), 1e3 * com[0], "o", color="k", markersize=5)
+            zmp = motion.zmp_y[i] if np.isfinite(motion.zmp_y[i]) else toe_y + 1.0
+            inside = heel_y <= zmp <= toe_y and motion.grf_normal[i] >= threshold
+            zmp = min(max(zmp, heel_y - 0.02), toe_y + 0.03)
+            ax.plot(1e3 * (zmp + offset), 1e3 * zmp * math.tan(plan.phi), "^", markersize=7,
+                    color="tab:red", markerfacecolor="tab:red" if inside else "none")
+            ax.text(1e3 * (offset - 0.05), 1e3 * (heel_y * math.tan(plan.phi)) - 30.0,
+                    f"{1e3 * motion.t[i]:.0f} ms", fontsize=7, ha="center")
+        ax.set_aspect("equal")
+        ax.set_title(f"{plan.label}: push-off, every {1e3 * step:g} ms "
+                     f"(● CoM, ▲ ZMP, hollow: outside the sole or N < threshold)", fontsize=9)
+        ax.set_xlabel("y [mm] (postures shifted by %g mm)" % (1e3 * spacing))
+        ax.set_ylabel("x [mm]")
+    figure.suptitle("Push-off on the inclined plane")
+    return figure
+
+
+def _jump_frames(plan: PlottedPlan, frame_step: float) -> list[tuple[np.ndarray, np.ndarray, float]]:
+    """(joints with heel (2, 7), CoM (2,), time [s]) per frame: push-off, then the corrected flight."""
+    motion, model = plan.motion, plan.model
+    frames = []
+    for instant in np.append(np.arange(0.0, motion.t[-1], frame_step), motion.t[-1]):
+        i = int(np.argmin(np.abs(motion.t - instant)))
+        joints = np.asarray(model.joint_positions(motion.q[i], plan.phi))
+        sole = joints[:, 1] - joints[:, 0]
+        heel = joints[:, 0] + sole * model.foot_length / np.linalg.norm(sole)
+        frames.append((np.column_stack([joints, heel]), motion.com[i], float(motion.t[i])))
+    landing = plan.result.landing
+    if landing is not None:
+        count = max(int(math.ceil(landing.flight_time / frame_step)), 2) + 1
+        path = plan_flight(plan, count)
+        for k in range(1, count):
+            frames.append((path.corrected[k], path.com[k], float(motion.t[-1] + path.t[k])))
+    return frames
+
+
+def write_animation(plans: Sequence[PlottedPlan], target: str | Path, frame_step: float = 0.005,
+                    fps: int = 20, dpi: int = 80) -> Path:
+    """An animated GIF of the whole jump, one panel per plan (push-off, then the paper's flight
+    estimate with the ankle correction), written atomically with matplotlib's Pillow writer."""
+    from matplotlib.animation import PillowWriter
+
+    frames = [_jump_frames(plan, frame_step) for plan in plans]
+    figure = new_figure(3.2 * len(plans) + 0.4, 4.2, layout=None)   # a fixed layout: fast frames
+    axes = figure.subplots(1, len(plans), squeeze=False)[0]
+    figure.subplots_adjust(left=0.08, right=0.98, bottom=0.12, top=0.92, wspace=0.3)
+    artists = []
+    for ax, plan, plan_frames in zip(axes, plans, frames, strict=True):
+        points = np.concatenate([f[0] for f in plan_frames], axis=1)
+        low, high = points[1].min() - 0.03, points[1].max() + 0.03
+        _ground(ax, plan.phi, low, high)
+        (links,) = ax.plot([], [], color=plan.color, linewidth=2.0, marker="o", markersize=3)
+        (sole,) = ax.plot([], [], color=plan.color, linewidth=2.5)
+        (com,) = ax.plot([], [], "o", color="k", markersize=5)
+        clock = ax.text(0.02, 0.95, "", transform=ax.transAxes, fontsize=8)
+        ax.set_xlim(1e3 * low, 1e3 * high)
+        ax.set_ylim(1e3 * (min(points[0].min(), low * math.tan(plan.phi)) - 0.02),
+                    1e3 * (points[0].max() + 0.03))
+        ax.set_aspect("equal")
+        ax.set_title(plan.label, fontsize=9)
+        ax.set_axis_off()                                # no ticks to redraw in every frame
+        top = ax.get_ylim()[1]
+        ax.plot([1e3 * high - 60.0, 1e3 * high - 10.0], [top - 40.0] * 2, color="k", linewidth=2.0)
+        ax.text(1e3 * high - 35.0, top - 35.0, "50 mm", ha="center", fontsize=7)
+        artists.append((links, sole, com, clock))
+    total = max(len(f) for f in frames)
+    target = Path(target)
+    with atomic_path(target, suffix=".gif") as temporary:
+        writer = PillowWriter(fps=fps)
+        with writer.saving(figure, str(temporary), dpi):
+            for k in range(total):
+                for (links, sole, com, clock), plan_frames in zip(artists, frames, strict=True):
+                    points, centre, time = plan_frames[min(k, len(plan_frames) - 1)]
+                    links.set_data(1e3 * points[1, :6], 1e3 * points[0, :6])
+                    sole.set_data(1e3 * points[1, [6, 0]], 1e3 * points[0, [6, 0]])
+                    com.set_data([1e3 * centre[1]], [1e3 * centre[0]])
+                    clock.set_text(f"t = {1e3 * time:5.1f} ms")
+                writer.grab_frame()
+    return target
+
+
+def write_figures(results: Mapping[str, PlanResult], folder: str | Path,
+                  formats: Sequence[str] = ("png", "pdf"), animation: bool = True,
+                  samples: int = DENSE_SAMPLES) -> list[Path]:
+    """Write every figure of :data:`FIGURES` (each in ``formats``) and the GIF to ``folder``."""
+    folder = Path(folder)
+    plans = plotted_plans(results, samples)
+    makers = {
+        "overview": overview_figure,
+        "joint_angles": lambda p: joint_figure(p, "q"),
+        "joint_velocities": lambda p: joint_figure(p, "qd"),
+        "joint_accelerations": lambda p: joint_figure(p, "qdd"),
+        "joint_torques": lambda p: joint_figure(p, "tau"),
+        "zmp_momentum": zmp_momentum_figure,
+        "ground_reaction": ground_reaction_figure,
+        "flight": flight_figure,
+        "pushoff_strip": pushoff_strip_figure,
+    }
+    written = []
+    for stem in FIGURES:
+        figure = makers[stem](plans)
+        written += [save_figure(figure, folder / f"{stem}.{suffix}") for suffix in formats]
+    if animation:
+        written.append(write_animation(plans, folder / ANIMATION))
+    return written

@@ -1,0 +1,149 @@
+"""The comparison harness: judged from files as in memory, gains with known signs, bad input."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+
+import pytest
+
+from conftest import PROBLEMS, make_problem
+from jumpopt.cli import main
+from jumpopt.compare import HEADLINE, Comparison, compare, select_variants
+from jumpopt.errors import ProblemError, ResultError
+from jumpopt.heuristic import plan_heuristic
+from jumpopt.judge import judge
+from jumpopt.result import PlanResult
+from jumpopt.variants import PlanVariant
+
+SAMPLES = 401      # a coarser dense grid than the default keeps the tests fast
+HEURISTICS = select_variants(["heuristic", "heuristic_adjusted"])
+KNOWN = (PlanVariant(name="heuristic", overrides={}), PlanVariant(name="same", overrides={}),
+         PlanVariant(name="slower", overrides={"takeoff_velocity": 0.4}))
+
+
+@pytest.fixture(scope="module")
+def comparison() -> Comparison:
+    return compare(make_problem(tilt="pi/18", name="tilted"), HEURISTICS, samples=SAMPLES)
+
+
+@pytest.fixture(scope="module")
+def folder(comparison, tmp_path_factory):
+    return comparison.write(tmp_path_factory.mktemp("comparison") / "out", figures=False)
+
+
+def test_metrics_from_saved_files_equal_those_in_memory(comparison, folder):
+    for name, result in comparison.plans.items():
+        saved = PlanResult.read(folder / "plans" / name)
+        assert saved.metrics == result.metrics, name
+        assert judge(saved, SAMPLES).metrics == result.metrics, name   # re-judged from the files
+    back = Comparison.read(folder)
+    assert back.rows() == comparison.rows()
+    assert back.to_csv() == (folder / "comparison.csv").read_text()
+
+
+def test_a_solved_result_judges_the_same_from_its_folder(tmp_path):
+    result = plan_heuristic(make_problem(tilt="-pi/36"))
+    saved = PlanResult.read(result.write(tmp_path / "r"))
+    assert judge(saved, SAMPLES).metrics == judge(result, SAMPLES).metrics
+    assert judge(result, SAMPLES).details["judged"]["dense_samples"] == SAMPLES
+
+
+def test_judging_reads_the_plan_between_its_samples(comparison):
+    """The judged metrics differ from the planner's 201-sample ones where the grid matters."""
+    planned = plan_heuristic(comparison.result("heuristic").problem)
+    judged = comparison.result("heuristic").metrics
+    assert judged.zmp_margin < planned.metrics.zmp_margin - 0.02        # −28 mm against −0.7 mm
+    assert judged.max_abs_torque.ankle == pytest.approx(planned.metrics.max_abs_torque.ankle, rel=1e-5)
+    assert judged.momentum_takeoff == planned.metrics.momentum_takeoff
+
+
+def test_gains_have_the_known_signs():
+    """A copy of the baseline gains nothing; a slower take-off (same postures) needs less torque,
+    work and speed, and its take-off momentum scales with the speed: q̇(t_to) = J⁻¹·(v_to, 0)."""
+    gains = compare(make_problem(tilt="pi/18"), KNOWN, samples=SAMPLES).gains()
+    assert all(value == 0.0 for value in gains["same"].values())
+    slower = gains["slower"]
+    for key in ("max_abs_torque.ankle", "max_abs_torque.knee", "max_abs_torque.hip",
+                "rms_torque.knee", "positive_work_total", "max_abs_velocity.ankle"):
+        assert slower[key] > 0.0, key
+    assert slower["momentum_takeoff"] == pytest.approx(1.0 - 0.4 / 0.5, abs=1e-9)
+
+
+def test_gain_directions():
+    lower = next(c for c in HEADLINE if c.key == "max_abs_torque.ankle")
+    higher = next(c for c in HEADLINE if c.key == "zmp_margin")
+    assert lower.gain(0.5, 1.0) == 0.5 and lower.gain(-1.5, -1.0) == -0.5
+    assert higher.gain(0.01, -0.005) == pytest.approx(3.0) and higher.gain(-0.01, -0.005) == -1.0
+    assert math.isnan(lower.gain(1.0, 0.0)) and lower.gain(0.0, 0.0) == 0.0
+
+
+def test_files_hold_one_row_per_plan(comparison, folder):
+    rows = list(csv.DictReader(io.StringIO((folder / "comparison.csv").read_text())))
+    assert [row["plan"] for row in rows] == ["heuristic", "heuristic_adjusted"]
+    assert float(rows[1]["max_abs_torque.ankle"]) == comparison.result(
+        "heuristic_adjusted").metrics.max_abs_torque.ankle
+    assert {"gain.zmp_margin", "landing_attitude_error", "positive_work_total", "method"} <= set(rows[0])
+    data = json.loads((folder / "comparison.json").read_text())
+    assert data["baseline"] == "heuristic" and set(data["plans"]) == {"heuristic", "heuristic_adjusted"}
+    report = (folder / "comparison.md").read_text()
+    assert "| peak \\|τ\\| ankle | N·m | 0.5942 | 0.5376 | +9.5 % |" in report
+
+
+def test_bad_variants_are_named():
+    problem = make_problem()
+    with pytest.raises(ProblemError, match=r"variants: names must be unique, repeated: \['heuristic'\]"):
+        compare(problem, (KNOWN[0], KNOWN[0]))
+    with pytest.raises(ProblemError, match=r"variants: unknown variant\(s\) \['optimised'\]"):
+        select_variants(["heuristic", "optimised"])
+    with pytest.raises(ProblemError, match=r"baseline: 'best' is not one of the variants"):
+        compare(problem, KNOWN, baseline="best")
+    with pytest.raises(ProblemError, match=r"variant 'fast': unknown field path 'takeoff_speed'"):
+        compare(problem, (PlanVariant(name="fast", overrides={"takeoff_speed": 1.0}),))
+
+
+def test_paper_sampling_cannot_be_judged_between_samples():
+    with pytest.raises(ProblemError, match=r"evaluation\.mode: 'paper' samples joint rates by backward"):
+        compare(make_problem(evaluation={"mode": "paper"}), HEURISTICS, samples=SAMPLES)
+
+
+def test_a_broken_comparison_folder_is_named(comparison, tmp_path):
+    folder = comparison.write(tmp_path / "c", figures=False)
+    (folder / "comparison.json").write_text("{broken")
+    with pytest.raises(ResultError, match=r"comparison\.json: not valid JSON"):
+        Comparison.read(folder)
+    folder = comparison.write(tmp_path / "d", figures=False)
+    (folder / "plans" / "heuristic_adjusted" / "trajectory.csv").unlink()
+    with pytest.raises(ResultError, match=r"heuristic_adjusted/trajectory\.csv: missing"):
+        Comparison.read(folder)
+    with pytest.raises(ResultError, match=r"comparison\.json: missing \(not a comparison folder\)"):
+        Comparison.read(tmp_path)
+
+
+def test_cli_compare_and_plot(tmp_path, capsys):
+    problem = str(PROBLEMS / "paper" / "case03.yaml")
+    code = main(["compare", problem, "--out", str(tmp_path / "c"), "--variants",
+                 "heuristic,heuristic_adjusted", "--samples", str(SAMPLES), "--no-figures"])
+    out, _ = capsys.readouterr()
+    assert code == 0 and "heuristic: heuristic ok; peak |τ| [N·m] ankle 0.5440" in out
+    assert (tmp_path / "c" / "comparison.md").is_file()
+    code = main(["compare", problem, "--out", str(tmp_path / "x"), "--variants", "nope"])
+    _, err = capsys.readouterr()
+    assert code == 2 and "variants: unknown variant(s) ['nope']" in err
+
+
+@pytest.mark.parametrize("damage, message", [
+    (lambda f: (f / "summary.json").unlink(), r"summary\.json: missing from the result folder"),
+    (lambda f: (f / "trajectory.csv").write_text("t,q\n"), r"trajectory\.csv: unexpected columns"),
+    (lambda f: (f / "summary.json").write_text("[1, 2"), r"summary\.json: not valid JSON"),
+])
+def test_cli_plot_names_a_bad_result_file(tmp_path, capsys, damage, message):
+    folder = plan_heuristic(make_problem()).write(tmp_path / "r")
+    damage(folder)
+    code = main(["plot", str(folder), "--out", str(tmp_path / "figures")])
+    _, err = capsys.readouterr()
+    assert code == 2 and err.startswith("jumpopt: error: ") and err.count("\n") == 1
+    assert __import__("re").search(message, err), err
+    assert not (tmp_path / "figures").exists()

@@ -1,0 +1,170 @@
+"""The shared metric code: the new metrics, and judging a plan between its samples."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from conftest import make_problem
+from jumpopt.heuristic import HeuristicPlan, plan_heuristic
+from jumpopt.metrics import (
+    dense_instants,
+    evaluate_dense,
+    evaluate_samples,
+    interpolate_motion,
+    summarize,
+    support_margin,
+)
+from jumpopt.result import PlanResult
+
+
+def quintic(coefficients: np.ndarray, t: np.ndarray, order: int) -> np.ndarray:
+    """The ``order``-th derivative of Σ c_i·t^i, per column of ``coefficients`` (6, k)."""
+    poly = [np.polynomial.Polynomial(coefficients[:, j]).deriv(order) for j in range(3)]
+    return np.column_stack([p(t) for p in poly])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_interpolation_is_exact_for_quintic_motion(seed):
+    rng = np.random.default_rng(seed)
+    coefficients = rng.normal(size=(6, 3))
+    knots = np.concatenate([[0.0], np.sort(rng.uniform(0.0, 0.3, 6)), [0.3]])
+    data = [quintic(coefficients, knots, k) for k in range(3)]
+    instants = np.linspace(0.0, 0.3, 97)
+    for k, interpolated in enumerate(interpolate_motion(knots, *data, instants)):
+        expected = quintic(coefficients, instants, k)
+        assert np.max(np.abs(interpolated - expected)) <= 1e-9 * np.max(np.abs(expected)), k
+
+
+def test_interpolation_returns_the_samples_at_the_samples():
+    plan = HeuristicPlan.build(make_problem())
+    t = np.linspace(0.0, plan.takeoff_time, 21)
+    q, qd, qdd = plan.states(t)
+    back = interpolate_motion(t, q, qd, qdd, t[[0, 5, 20]])
+    for array, sampled in zip(back, (q, qd, qdd), strict=True):
+        assert np.array_equal(array, sampled[[0, 5, 20]])
+    with pytest.raises(ValueError, match="within the sampled interval"):
+        interpolate_motion(t, q, qd, qdd, np.array([t[-1] + 1e-3]))
+
+
+def test_dense_grid_holds_the_samples_and_the_paper_instant():
+    t = np.linspace(0.0, 0.2, 11)
+    grid = dense_instants(t, samples=101)
+    assert set(t) <= set(grid) and np.all(np.diff(grid) > 0)
+    assert len(grid) == 102                       # 101 uniform (11 of them the samples) + t_to·28/29
+    assert np.any(np.isclose(grid, 0.2 * 28 / 29, rtol=0, atol=1e-15))
+
+
+@pytest.mark.parametrize("tilt", ["0", "pi/18", "-pi/18"])
+def test_dense_evaluation_of_a_heuristic_equals_its_exact_plan(model, tilt):
+    """Interpolating the heuristic's 201 exact samples reproduces the plan itself between them."""
+    result = plan_heuristic(make_problem(tilt=tilt))
+    phi = result.problem.tilt
+    dense = evaluate_dense(model, phi, result.trajectory, result.problem.metrics)
+    exact = evaluate_samples(model, phi, dense.t, *HeuristicPlan.build(result.problem).states(dense.t))
+    assert len(dense) > 2000
+    assert np.max(np.abs(dense.tau - exact.tau)) <= 1e-7
+    loaded = exact.grf_normal >= 0.05 * model.total_mass * model.gravity
+    assert np.max(np.abs(dense.zmp_y - exact.zmp_y)[loaded]) <= 1e-7
+
+
+def test_dense_margin_is_read_where_the_force_reaches_the_threshold(model):
+    """The margin is a minimum over N ≥ 0.1·M·g; the heuristic's ZMP runs off the toe as N falls, so
+    the minimum sits at the instant N = 0.1·M·g, which the dense evaluation finds, whereas a fixed
+    grid reads it at whichever sample comes last before it."""
+    result = plan_heuristic(make_problem())
+    plan = HeuristicPlan.build(result.problem)
+    threshold = 0.1 * model.total_mass * model.gravity
+    low, high = 0.9 * plan.takeoff_time, plan.takeoff_time
+    for _ in range(60):                         # the instant N = threshold, on the exact plan
+        middle = 0.5 * (low + high)
+        normal = evaluate_samples(model, 0.0, [middle], *plan.states(np.array([middle]))).grf_normal
+        low, high = (middle, high) if normal[0] >= threshold else (low, middle)
+    at_threshold = evaluate_samples(model, 0.0, [low], *plan.states(np.array([low])))
+    dense = evaluate_dense(model, 0.0, result.trajectory, result.problem.metrics)
+    metrics = summarize(model, 0.0, dense, result.problem.metrics)
+    assert metrics.zmp_margin == pytest.approx(-at_threshold.zmp_y[0], abs=1e-7)
+    assert metrics.zmp_margin == pytest.approx(-0.03419, abs=5e-6)
+    assert result.metrics.zmp_margin > -0.004     # the 201-sample grid misses the last 2.5 ms
+
+
+def test_a_zmp_excursion_between_knots_is_flagged(model):
+    """A plan whose ZMP is well inside the sole at every knot and leaves it between them.
+
+    The ankle follows the heuristic plus a sinusoid whose period is the knot spacing: at the knots
+    its value and acceleration vanish, so the knot-only evaluation sees the heuristic's ZMP; between
+    them the ankle accelerates at ±A(2π/h)², which swings the ZMP off the sole."""
+    problem = make_problem(metrics={"zmp_force_threshold": 0.3})
+    plan = HeuristicPlan.build(problem)
+    knots = np.linspace(0.0, plan.takeoff_time, 21)
+    spacing, amplitude = knots[1] - knots[0], 2e-5
+    q, qd, qdd = plan.states(knots)
+    wiggle_rate = amplitude * 2.0 * math.pi / spacing * np.cos(2.0 * math.pi * knots / spacing)
+    qd = qd + np.outer(wiggle_rate, [1.0, 0.0, 0.0])
+    at_knots = evaluate_samples(model, 0.0, knots, q, qd, qdd)
+    knot_metrics = summarize(model, 0.0, at_knots, problem.metrics)
+    dense = evaluate_dense(model, 0.0, at_knots, problem.metrics)
+    dense_metrics = summarize(model, 0.0, dense, problem.metrics)
+    assert knot_metrics.zmp_margin > 0.02                    # ≥ 20 mm inside at every knot
+    assert dense_metrics.zmp_margin < -0.01                  # > 10 mm outside between knots
+    heel, toe = model.support_interval(0.0)
+    loaded = dense.grf_normal >= 0.3 * model.total_mass * model.gravity
+    between = dense.t[loaded][np.argmin(support_margin(dense.zmp_y[loaded], heel, toe))]
+    assert np.min(np.abs(knots - between)) > 0.1 * spacing   # and the excursion is between knots
+
+
+def test_effort_metrics_on_a_known_torque(model):
+    """RMS torque and work of a prescribed torque τ = sin(2πt/T) along the heuristic's motion."""
+    result = plan_heuristic(make_problem(evaluation={"samples": 2001}))
+    trajectory = result.trajectory
+    t, T = trajectory.t, trajectory.t[-1]
+    torque = np.outer(np.sin(2 * math.pi * t / T), [1.0, 2.0, -0.5])
+    metrics = summarize(model, 0.0, replace(trajectory, tau=torque), result.problem.metrics)
+    assert metrics.rms_torque.to_array() == pytest.approx([1 / math.sqrt(2), 2 / math.sqrt(2),
+                                                           0.5 / math.sqrt(2)], rel=1e-6)
+    power = torque * trajectory.qd
+    work = np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(t)[:, None], axis=0)
+    assert metrics.work.to_array() == pytest.approx(work, rel=1e-12)
+    assert np.all(metrics.positive_work.to_array() >= np.maximum(work, 0.0))
+
+
+@pytest.mark.parametrize("tilt", ["pi/18", "-pi/36"])
+def test_work_is_the_energy_the_jump_gains(model, tilt):
+    """Σ_j ∫τ_j·q̇_j dt = Δ(T + V), and no joint's positive work is below its net work."""
+    result = plan_heuristic(make_problem(tilt=tilt))
+    dense = evaluate_dense(model, result.problem.tilt, result.trajectory, result.problem.metrics)
+    metrics = summarize(model, result.problem.tilt, dense, result.problem.metrics)
+    values = model.evaluate(dense.q, dense.qd, dense.qdd, result.problem.tilt)
+    energy = values["kinetic_energy"] + values["potential_energy"]
+    assert sum(metrics.work.to_array()) == pytest.approx(energy[-1] - energy[0], rel=1e-6)
+    assert np.all(metrics.positive_work.to_array() >= metrics.work.to_array())
+    assert metrics.positive_work_total == pytest.approx(sum(metrics.positive_work.to_array()))
+    assert np.all(metrics.rms_torque.to_array() <= metrics.max_abs_torque.to_array())
+
+
+def test_landing_metrics_come_from_the_flight_estimate(model):
+    result = plan_heuristic(make_problem(tilt="pi/18"))
+    metrics, landing = result.metrics, result.landing
+    assert metrics.flight_rotation == landing.rotation
+    assert metrics.landing_attitude_error == landing.rotation
+    assert metrics.landing_stable is landing.stable is True
+    assert metrics.landing_margin == landing.stability_margin
+    # the correction leaves only the foot's reaction: small, same sign (the paper neglects it)
+    assert 0.0 < metrics.landing_attitude_error_corrected < 0.05 * landing.rotation
+
+
+def test_a_plan_without_flight_has_no_landing_metrics(model, tmp_path):
+    """A leg that stands still never takes off: landing metrics are NaN and it does not land."""
+    problem = make_problem()
+    still = np.tile(HeuristicPlan.build(problem).start @ np.array([[1.0, 0.0, 0.0],
+                                                                   [0.0, -1.0, 1.0]]), (5, 1))
+    trajectory = evaluate_samples(model, 0.0, np.linspace(0.0, 0.1, 5), still, 0 * still, 0 * still)
+    metrics = summarize(model, 0.0, trajectory, problem.metrics)
+    assert math.isnan(metrics.flight_rotation) and math.isnan(metrics.landing_margin)
+    assert metrics.landing_stable is False
+    result = PlanResult(method="heuristic", problem=problem, trajectory=trajectory, metrics=metrics)
+    back = PlanResult.read(result.write(tmp_path / "still"))
+    assert math.isnan(back.metrics.landing_attitude_error) and back.metrics.landing_stable is False

@@ -1,0 +1,105 @@
+"""Figures: every figure function writes a non-empty image; an image is never half written."""
+
+from __future__ import annotations
+
+import pytest
+
+from conftest import make_problem
+from jumpopt import plots
+from jumpopt.heuristic import plan_heuristic
+from jumpopt.result import PlanResult
+
+SAMPLES = 401
+PNG, PDF, GIF = b"\x89PNG\r\n\x1a\n", b"%PDF", b"GIF8"
+FIGURES = {
+    "overview": plots.overview_figure,
+    "joint_angles": lambda p: plots.joint_figure(p, "q"),
+    "joint_velocities": lambda p: plots.joint_figure(p, "qd"),
+    "joint_accelerations": lambda p: plots.joint_figure(p, "qdd"),
+    "joint_torques": lambda p: plots.joint_figure(p, "tau"),
+    "zmp_momentum": plots.zmp_momentum_figure,
+    "ground_reaction": plots.ground_reaction_figure,
+    "flight": plots.flight_figure,
+    "pushoff_strip": plots.pushoff_strip_figure,
+}
+
+
+@pytest.fixture(scope="module")
+def results() -> dict[str, PlanResult]:
+    """A heuristic plan of each kind; the optimizer's plans join them once it is available."""
+    problem = make_problem(tilt="pi/18", evaluation={"samples": 101})
+    return {"heuristic": plan_heuristic(problem),
+            "heuristic_adjusted": plan_heuristic(make_problem(tilt="pi/18", adjust_com_y=True,
+                                                              evaluation={"samples": 101}))}
+
+
+@pytest.fixture(scope="module")
+def plans(results):
+    return plots.plotted_plans(results, SAMPLES)
+
+
+def test_the_figure_table_is_complete():
+    assert set(FIGURES) == set(plots.FIGURES)
+
+
+@pytest.mark.parametrize("name", list(FIGURES))
+@pytest.mark.parametrize("which", ["heuristic", "both"])
+def test_each_figure_writes_a_non_empty_image(tmp_path, plans, name, which):
+    chosen = plans[:1] if which == "heuristic" else plans
+    figure = FIGURES[name](chosen)
+    path = plots.save_figure(figure, tmp_path / f"{name}.png", dpi=60)
+    data = path.read_bytes()
+    assert data.startswith(PNG) and len(data) > 5000
+    assert [p.name for p in tmp_path.iterdir()] == [f"{name}.png"]   # no temporary file left
+
+
+def test_figures_in_pdf(tmp_path, plans):
+    path = plots.save_figure(plots.flight_figure(plans), tmp_path / "flight.pdf")
+    assert path.read_bytes().startswith(PDF)
+
+
+def test_the_animation_is_a_gif_of_the_whole_jump(tmp_path, plans):
+    from PIL import Image
+
+    path = plots.write_animation(plans, tmp_path / "jump.gif", frame_step=0.02, dpi=40)
+    assert path.read_bytes().startswith(GIF)
+    with Image.open(path) as image:
+        flight = max(p.result.landing.flight_time for p in plans)
+        pushoff = max(p.motion.t[-1] for p in plans)
+        assert image.n_frames >= int((pushoff + flight) / 0.02)
+    assert [p.name for p in tmp_path.iterdir()] == ["jump.gif"]
+
+
+def test_a_failing_drawing_leaves_no_image(tmp_path, plans):
+    """A figure that fails while being drawn leaves the old file as it was and no temporary file."""
+    from matplotlib.artist import Artist
+
+    class Broken(Artist):
+        def draw(self, renderer):
+            raise RuntimeError("broken artist")
+
+    target = tmp_path / "overview.png"
+    target.write_bytes(b"old image")
+    figure = plots.zmp_momentum_figure(plans)
+    figure.axes[0].add_artist(Broken())
+    with pytest.raises(RuntimeError, match="broken artist"):
+        plots.save_figure(figure, target)
+    assert target.read_bytes() == b"old image"
+    assert [p.name for p in tmp_path.iterdir()] == ["overview.png"]
+
+
+def test_figures_from_result_files_alone(tmp_path, results):
+    """`jumpopt plot`: every figure of a result, from its folder."""
+    folder = results["heuristic"].write(tmp_path / "result")
+    written = plots.write_figures({"heuristic": PlanResult.read(folder)}, tmp_path / "figures",
+                                  formats=("png",), animation=False, samples=SAMPLES)
+    assert sorted(p.name for p in written) == sorted(f"{name}.png" for name in plots.FIGURES)
+    assert all(p.stat().st_size > 5000 for p in written)
+
+
+def test_figures_use_the_agg_canvas_outside_pyplot(plans):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    figure = plots.joint_figure(plans, "tau")
+    assert isinstance(figure.canvas, FigureCanvasAgg)
+    assert len(figure.axes) == 3 and all(len(ax.lines) >= len(plans) for ax in figure.axes)
