@@ -45,12 +45,17 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from .compare import compare, select_variants
+    from .compare import compare, parse_variant, select_variants
+    from .errors import ProblemError
+    from .metrics import DENSE_SAMPLES
     from .problem import load_problem
 
+    samples = DENSE_SAMPLES if args.samples is None else args.samples
+    if samples < 2:
+        raise ProblemError(f"--samples: the dense grid needs at least 2 instants, got {samples}")
     names = [n.strip() for n in args.variants.split(",")] if args.variants else None
-    comparison = compare(load_problem(Path(args.problem)), select_variants(names),
-                         samples=args.samples)
+    variants = select_variants(names) + tuple(parse_variant(text) for text in args.variant)
+    comparison = compare(load_problem(Path(args.problem)), variants, samples=samples)
     comparison.write(args.out, figures=not args.no_figures)
     failed = []
     for name, result in comparison.plans.items():
@@ -107,8 +112,12 @@ def build_parser() -> argparse.ArgumentParser:
     comparison.add_argument("--variants", default=None,
                             help="comma-separated standard variants (default: heuristic,"
                             "heuristic_adjusted,optimized)")
-    comparison.add_argument("--samples", type=int, default=2001,
-                            help="uniform instants of the dense grid every plan is judged on")
+    comparison.add_argument("--variant", action="append", default=[], metavar="NAME:PATH=VALUE,...",
+                            help="an extra variant, e.g. optimized_peak:method=collocation,"
+                            "collocation.objective=peak_torque (repeatable)")
+    comparison.add_argument("--samples", type=int, default=None,
+                            help="uniform instants of the dense grid every plan is judged on "
+                            "(default 2001, jumpopt.metrics.DENSE_SAMPLES)")
     comparison.add_argument("--no-figures", action="store_true", help="write the tables only")
     comparison.set_defaults(run=_compare)
 

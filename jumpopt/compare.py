@@ -27,6 +27,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
+import yaml
+
 from . import __version__
 from .errors import ProblemError, ResultError
 from .fileio import write_json, write_text
@@ -75,6 +77,7 @@ _DEG = 180.0 / math.pi
 HEADLINE: tuple[MetricColumn, ...] = (
     MetricColumn("takeoff_time", "take-off time", "ms", 1e3, None, 2),
     *(MetricColumn(f"max_abs_torque.{j}", f"peak |τ| {j}", "N·m") for j in JOINTS),
+    MetricColumn("max_abs_torque_sum", "Σ of the joints' peak |τ|", "N·m"),
     *(MetricColumn(f"rms_torque.{j}", f"RMS τ {j}", "N·m") for j in JOINTS),
     MetricColumn("positive_work_total", "positive work, all joints", "J"),
     *(MetricColumn(f"max_abs_velocity.{j}", f"peak |q̇| {j}", "rad/s", digits=3) for j in JOINTS),
@@ -229,6 +232,24 @@ def compare(problem: JumpProblem, variants: tuple[PlanVariant, ...] = STANDARD_V
         results.append(judge(sessions[planned.method].solve(planned), samples))
     return Comparison(problem=problem, variants=tuple(variants), results=tuple(results),
                       baseline=baseline, dense_samples=samples)
+
+
+def parse_variant(text: str) -> PlanVariant:
+    """A variant from ``NAME:path=value,path=value`` (values read as YAML scalars), e.g.
+    ``optimized_peak:method=collocation,collocation.objective=peak_torque``."""
+    name, _, assignments = text.partition(":")
+    overrides: dict[str, Any] = {}
+    for assignment in filter(None, (a.strip() for a in assignments.split(","))):
+        path, equals, value = assignment.partition("=")
+        if not equals or not path.strip():
+            raise ProblemError(f"variant {text!r}: {assignment!r} is not of the form path=value")
+        try:
+            overrides[path.strip()] = yaml.safe_load(value)
+        except yaml.YAMLError:
+            raise ProblemError(f"variant {text!r}: {value!r} is not a value") from None
+    if not name.strip():
+        raise ProblemError(f"variant {text!r}: needs a name before ':'")
+    return PlanVariant(name=name.strip(), overrides=overrides)
 
 
 def select_variants(names: list[str] | None) -> tuple[PlanVariant, ...]:

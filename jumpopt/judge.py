@@ -1,53 +1,123 @@
-"""Judging a plan: its metrics recomputed by the one metric code on a dense grid.
+"""Judging a plan: its metrics recomputed by the one metric code on one dense grid.
 
-A planner reports metrics on its own samples (the heuristic on 201 exact instants, an optimizer
-perhaps only at its knots). To compare plans fairly, :func:`judge` evaluates every plan the same
-way, from nothing but what its result holds (the problem and the sampled q, q̇, q̈): the motion is
-interpolated between the samples and evaluated densely (:func:`jumpopt.metrics.evaluate_dense`),
-then summarized (:func:`jumpopt.metrics.summarize`). A result folder therefore judges the same as
-the result in memory.
+A planner reports metrics on its own samples: the heuristic on ``evaluation.samples`` instants, the
+optimizer on its interpolant resampled likewise. Those numbers depend on the sampling (the
+heuristic's ZMP margin reads +22 mm at 50 samples, −3.8 mm at 201 and −34.2 mm in the limit; see
+docs/comparison.md). :func:`judge` evaluates every plan the same way instead, from nothing but what
+its result holds: its continuous motion (:func:`plan_motion`) is evaluated on
+:func:`jumpopt.metrics.dense_instants` refined at the force threshold
+(:func:`jumpopt.metrics.evaluate_dense`) and summarized (:func:`jumpopt.metrics.summarize`).
+
+The continuous motion of a plan is the planner's own:
+
+* ``heuristic``: the CoM law and inverse kinematics, rebuilt from the result's problem
+  (:class:`jumpopt.heuristic.HeuristicPlan`), exact at every instant;
+* ``collocation`` (trapezoidal): the interpolant consistent with the scheme, rebuilt from the knots
+  in ``details["knots"]`` (:func:`jumpopt.interpolation.dense_states`);
+* anything else (e.g. a Hermite–Simpson result, whose midpoint values a result does not keep): the
+  result's own samples, interpolated between them (:func:`jumpopt.metrics.sampled_motion`).
 """
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
-from .errors import ProblemError
-from .metrics import DENSE_SAMPLES, evaluate_dense, summarize, takeoff_landing
+import numpy as np
+
+from .errors import ProblemError, ResultError
+from .heuristic import HeuristicPlan
+from .interpolation import dense_states
+from .metrics import (
+    DENSE_SAMPLES,
+    Motion,
+    dense_instants,
+    evaluate_dense,
+    sampled_motion,
+    summarize,
+    takeoff_landing,
+)
 from .result import PlanResult
 from .robot import leg_model
 from .trajectory import Trajectory
 
 
-def dense_motion(result: PlanResult, samples: int = DENSE_SAMPLES) -> Trajectory:
-    """The plan's motion evaluated on the dense grid of :func:`jumpopt.metrics.evaluate_dense`.
+@dataclass(frozen=True)
+class _KnotCount:
+    knots: int
 
-    Raises :class:`ProblemError` for a plan sampled in ``paper`` mode: its backward differences
-    are not the derivatives of its angles, so there is no motion to interpolate between samples.
-    """
-    problem = result.problem
-    if problem.evaluation.mode == "paper":
+
+@dataclass(frozen=True)
+class _TrapezoidalKnots:
+    """What :func:`jumpopt.interpolation.dense_states` reads of a trapezoidal collocation NLP."""
+
+    structure: _KnotCount
+    hermite: bool = False
+
+
+def plan_motion(result: PlanResult) -> tuple[str, Motion]:
+    """The plan's continuous motion (see the module docstring) and the name of its source."""
+    duration = float(result.trajectory.t[-1])
+    if result.method == "heuristic":
+        plan = HeuristicPlan.build(result.problem)
+        if abs(plan.takeoff_time - duration) > 1e-9 * duration:
+            raise ResultError(f"the trajectory ends at {duration:.9g} s but its problem's heuristic "
+                              f"plan takes off at {plan.takeoff_time:.9g} s: the result does not "
+                              "match its problem")
+        return "heuristic plan", plan.states
+    knots = result.details.get("knots")
+    scheme = result.details.get("structure", {}).get("scheme")
+    if result.method == "collocation" and knots and scheme == "trapezoidal":
+        return "collocation knots (trapezoidal interpolant)", _trapezoidal_motion(knots)
+    if result.problem.evaluation.mode == "paper":
         raise ProblemError(
-            f"{problem.name or 'problem'}: evaluation.mode: 'paper' samples joint rates by backward "
-            "differences, which are not the derivatives of the sampled angles; judging a plan "
-            "between its samples needs evaluation.mode: exact")
+            f"{result.problem.name or 'problem'}: evaluation.mode: 'paper' samples joint rates by "
+            "backward differences, which are not the derivatives of the sampled angles; judging a "
+            f"{result.method} plan between its samples needs evaluation.mode: exact")
+    return "samples", sampled_motion(result.trajectory)
+
+
+def _trapezoidal_motion(knots: dict[str, list]) -> Motion:
+    try:
+        t = np.asarray(knots["t"], dtype=float)
+        values = {"q": np.asarray(knots["q"], dtype=float).T,
+                  "qd": np.asarray(knots["qd"], dtype=float).T,
+                  "duration": np.array([[t[-1]]])}
+        accelerations = {"qdd": np.asarray(knots["qdd"], dtype=float).T}
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ResultError(f"details.knots: malformed collocation knots ({exc})") from None
+    layout = _TrapezoidalKnots(structure=_KnotCount(knots=t.shape[0]))
+
+    def motion(instants: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return dense_states(layout, values, accelerations, instants)
+
+    return motion
+
+
+def dense_motion(result: PlanResult, samples: int = DENSE_SAMPLES,
+                 motion: Motion | None = None) -> Trajectory:
+    """The plan's continuous motion (default :func:`plan_motion`) on the dense grid of :func:`judge`."""
+    if motion is None:
+        motion = plan_motion(result)[1]
+    problem = result.problem
     model = leg_model(problem.robot)
-    return evaluate_dense(model, problem.tilt, result.trajectory, problem.metrics, samples)
+    instants = dense_instants(result.trajectory.t, samples)
+    return evaluate_dense(model, problem.tilt, motion, instants, problem.metrics)
 
 
 def judge(result: PlanResult, samples: int = DENSE_SAMPLES,
           motion: Trajectory | None = None) -> PlanResult:
     """``result`` with its metrics and landing recomputed on the dense grid.
 
-    The trajectory stays the plan's own samples; ``details["judged"]`` records the grid.
-    ``motion`` is :func:`dense_motion` of ``result``, when the caller already has it.
+    The trajectory stays the plan's own samples; ``details["judged"]`` records the grid and the
+    source of the motion. ``motion`` is :func:`dense_motion` of ``result``, when the caller has it.
     """
+    source, continuous = plan_motion(result)
     if motion is None:
-        motion = dense_motion(result, samples)
+        motion = dense_motion(result, samples, continuous)
     problem = result.problem
     model = leg_model(problem.robot)
-    landing = takeoff_landing(model, problem.tilt, result.trajectory)
+    landing = takeoff_landing(model, problem.tilt, motion)
     metrics = summarize(model, problem.tilt, motion, problem.metrics, landing=landing)
-    judged = {"dense_samples": samples, "instants": len(motion)}
+    judged = {"dense_samples": samples, "instants": len(motion), "motion": source}
     return replace(result, metrics=metrics, landing=landing,
                    details={**result.details, "judged": judged})

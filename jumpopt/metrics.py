@@ -5,15 +5,16 @@ table through the symbolic model (torques by inverse dynamics, CoM, ZMP, momentu
 reaction); :func:`summarize` turns a trajectory table into the push-off and landing metrics. Both
 planners call these two functions and nothing else, so their numbers compare fairly.
 
-:func:`evaluate_dense` judges a plan between its samples: it interpolates the sampled motion
-(quintic Hermite through q, q̇, q̈ at every sample, :func:`interpolate_motion`) onto a dense grid
-and evaluates the model there, so that a ZMP or torque excursion between an optimizer's knots is
-seen. The comparison harness (:mod:`jumpopt.compare`) judges every plan this way.
+:func:`evaluate_dense` evaluates a plan's continuous motion on a dense grid, refined where the
+normal force crosses the margin's threshold, so that what happens between a planner's samples or
+an optimizer's knots is seen. The comparison harness judges every plan this way
+(:mod:`jumpopt.judge` supplies each plan's continuous motion).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, fields
 
 import numpy as np
@@ -65,6 +66,8 @@ class Metrics:
       the side of the printed sign of Tables III–IV: the side of the signal's time average (the
       paper's θ̈4 max is the accelerating peak, not the take-off dip);
     * ``max_abs_torque`` / ``max_abs_velocity`` [N·m, rad/s]: per joint, max |·| over the push-off;
+      ``max_abs_torque_sum`` [N·m] = Σ_j max|τ_j| (what the optimizer's ``peak_torque`` term
+      minimizes);
     * ``friction_ratio_max``: max |F_t|/N over the same samples as the margin (the friction
       coefficient the plan needs);
     * ``min_normal_force`` [N]: the smallest normal force over the push-off before take-off;
@@ -96,6 +99,7 @@ class Metrics:
     peak_acceleration: JointValues
     max_abs_torque: JointValues
     max_abs_velocity: JointValues
+    max_abs_torque_sum: float
     friction_ratio_max: float
     min_normal_force: float
     zmp_force_threshold: float
@@ -228,6 +232,7 @@ def summarize(model: LegModel, phi: float, trajectory: Trajectory, settings: Met
         peak_acceleration=JointValues.from_array(signed_peak(trajectory.qdd)),
         max_abs_torque=JointValues.from_array(np.abs(trajectory.tau).max(axis=0)),
         max_abs_velocity=JointValues.from_array(np.abs(trajectory.qd).max(axis=0)),
+        max_abs_torque_sum=float(np.abs(trajectory.tau).max(axis=0).sum()),
         friction_ratio_max=float(friction.max()) if friction.size else math.nan,
         min_normal_force=float(trajectory.grf_normal[:-1].min()),
         zmp_force_threshold=settings.zmp_force_threshold,
@@ -265,61 +270,55 @@ def _landing_metrics(model: LegModel, phi: float, trajectory: Trajectory,
 
 
 # --------------------------------------------------------------------------------------------
-# Judging a plan between its samples
+# Judging a plan on a dense grid
 # --------------------------------------------------------------------------------------------
-#: The quintic Hermite basis on s ∈ [0, 1]: coefficients of s⁰…s⁵ of the polynomials that weigh
-#: Δq = q1 − q0, h·q̇0, h²·q̈0, h·q̇1 and h²·q̈1 (q(s) = q0 + Σ weight·basis; h the interval).
-_QUINTIC_HERMITE = (
-    (0.0, 0.0, 0.0, 10.0, -15.0, 6.0),
-    (0.0, 1.0, 0.0, -6.0, 8.0, -3.0),
-    (0.0, 0.0, 0.5, -1.5, 1.5, -0.5),
-    (0.0, 0.0, 0.0, -4.0, 7.0, -3.0),
-    (0.0, 0.0, 0.0, 0.5, -1.0, 0.5),
-)
+#: A plan's continuous motion: times (m,) [s] → (q, q̇, q̈), each (m, 3).
+Motion = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
 
-def _derivative(coefficients: tuple[float, ...], order: int) -> tuple[float, ...]:
-    for _ in range(order):
-        coefficients = tuple(k * c for k, c in enumerate(coefficients))[1:]
-    return coefficients
+def _cubic_hermite(t: np.ndarray, values: np.ndarray, slopes: np.ndarray, k: np.ndarray,
+                   s: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """The cubic through values[k], values[k+1] with slopes[k], slopes[k+1], at s ∈ [0, 1]."""
+    s, h = s[:, None], h[:, None]
+    h00, h10 = (1 + 2 * s) * (1 - s) ** 2, s * (1 - s) ** 2
+    h01, h11 = s**2 * (3 - 2 * s), s**2 * (s - 1)
+    return (h00 * values[k] + h10 * h * slopes[k] + h01 * values[k + 1]
+            + h11 * h * slopes[k + 1])
 
 
-def _horner(coefficients: tuple[float, ...], s: np.ndarray) -> np.ndarray:
-    value = np.full_like(s, coefficients[-1])
-    for c in reversed(coefficients[:-1]):
-        value = value * s + c
-    return value
+def interpolate_samples(t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                        instants: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Sampled motion between its samples, each quantity interpolated as a value of its own.
 
-
-def interpolate_motion(t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
-                       instants: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The sampled motion at ``instants`` (m,), by quintic Hermite interpolation.
-
-    ``t`` (n,) increasing [s]; ``q``, ``qd``, ``qdd`` (n, 3). On each interval the polynomial
-    matches q, q̇ and q̈ at both ends, so the interpolant is C² and exact for quintic motion; its
-    own first and second derivatives are returned as q̇ and q̈ (each (m, 3)). Instants that
-    coincide with a sample return that sample's values exactly. ``instants`` must lie in
-    [t[0], t[-1]]. The arithmetic is element by element, so an instant's values do not depend on
-    which other instants are asked for.
+    ``t`` (n,) increasing [s]; ``q``, ``qd``, ``qdd`` (n, 3); ``instants`` (m,) within
+    [t[0], t[-1]]. q is the cubic Hermite interpolant with slopes q̇, q̇ the one with slopes q̈, q̈
+    linear; at a sample every value is the sample's. Nothing is differentiated, so samples whose
+    rates are not exactly the derivatives of their angles (a collocation solution's are not, to
+    the order of its scheme) are not amplified into spurious accelerations.
     """
     t, instants = np.asarray(t, dtype=float), np.asarray(instants, dtype=float)
     if instants.min() < t[0] or instants.max() > t[-1]:
         raise ValueError("interpolation instants must lie within the sampled interval")
     k = np.clip(np.searchsorted(t, instants, side="right") - 1, 0, len(t) - 2)
-    h = (t[k + 1] - t[k])[:, None]
-    s = (instants - t[k]) / h[:, 0]
-    weights = (q[k + 1] - q[k], h * qd[k], h**2 * qdd[k], h * qd[k + 1], h**2 * qdd[k + 1])
-    values = []
-    for order in range(3):
-        total = q[k].copy() if order == 0 else np.zeros_like(q[k])
-        for basis, weight in zip(_QUINTIC_HERMITE, weights, strict=True):
-            total = total + _horner(_derivative(basis, order), s)[:, None] * weight
-        values.append(total / h**order)
+    h = t[k + 1] - t[k]
+    s = (instants - t[k]) / h
+    angles = _cubic_hermite(t, q, qd, k, s, h)
+    rates = _cubic_hermite(t, qd, qdd, k, s, h)
+    accelerations = qdd[k] + (qdd[k + 1] - qdd[k]) * s[:, None]
     nearest = np.clip(np.searchsorted(t, instants), 0, len(t) - 1)
     hit = t[nearest] == instants
-    for array, sampled in zip(values, (q, qd, qdd), strict=True):
+    for array, sampled in ((angles, q), (rates, qd), (accelerations, qdd)):
         array[hit] = sampled[nearest[hit]]
-    return values[0], values[1], values[2]
+    return angles, rates, accelerations
+
+
+def sampled_motion(trajectory: Trajectory) -> Motion:
+    """The :data:`Motion` of a trajectory table between its samples (:func:`interpolate_samples`)."""
+    def motion(instants: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return interpolate_samples(trajectory.t, trajectory.q, trajectory.qd, trajectory.qdd,
+                                   instants)
+
+    return motion
 
 
 def dense_instants(t: np.ndarray, samples: int = DENSE_SAMPLES) -> np.ndarray:
@@ -334,37 +333,29 @@ def dense_instants(t: np.ndarray, samples: int = DENSE_SAMPLES) -> np.ndarray:
     return np.union1d(t, extra[nearest > 1e-9 * float(t[-1] - t[0])])
 
 
-def evaluate_dense(model: LegModel, phi: float, trajectory: Trajectory, settings: MetricSettings,
-                   samples: int = DENSE_SAMPLES) -> Trajectory:
-    """The plan's motion between its samples, evaluated on a dense grid.
+def evaluate_dense(model: LegModel, phi: float, motion: Motion, instants: np.ndarray,
+                   settings: MetricSettings) -> Trajectory:
+    """A plan's continuous ``motion`` evaluated at ``instants`` (increasing, the last one the
+    take-off) and at every instant where the normal force crosses ``settings.zmp_force_threshold``·M·g.
 
-    The sampled q, q̇, q̈ are interpolated (:func:`interpolate_motion`) and the model evaluated
-    (torque by inverse dynamics, eq. 7: the torque the interpolated motion needs, which equals the
-    plan's own torque at samples where the plan satisfies the dynamics) at :func:`dense_instants`
-    and at every instant where the normal force crosses ``settings.zmp_force_threshold``·M·g (found
-    by bisection, the loaded side kept). The ZMP margin and the friction ratio are minima and
-    maxima over the samples above that force, and the ZMP runs away steeply as the force falls, so
-    they are read at the boundary itself rather than at whichever sample lies nearest to it.
+    Torques are the inverse dynamics of the motion (eq. 7). The crossings are found by bisection on
+    the motion, keeping the loaded side: the ZMP margin and the friction ratio are extrema over the
+    samples with N above the threshold, and the ZMP runs away steeply as the force falls, so they
+    are read at the boundary itself, not at whichever sample happens to lie nearest to it.
     """
-    instants = dense_instants(trajectory.t, samples)
-    dense = _evaluate_at(model, phi, trajectory, instants)
-    crossings = _force_crossings(model, phi, trajectory, dense,
+    dense = evaluate_samples(model, phi, instants, *motion(instants))
+    crossings = _force_crossings(model, phi, motion, dense,
                                  settings.zmp_force_threshold * model.total_mass * model.gravity)
     if crossings.size == 0:
         return dense
-    return _evaluate_at(model, phi, trajectory, np.union1d(instants, crossings))
+    instants = np.union1d(instants, crossings)
+    return evaluate_samples(model, phi, instants, *motion(instants))
 
 
-def _evaluate_at(model: LegModel, phi: float, trajectory: Trajectory,
-                 instants: np.ndarray) -> Trajectory:
-    motion = interpolate_motion(trajectory.t, trajectory.q, trajectory.qd, trajectory.qdd, instants)
-    return evaluate_samples(model, phi, instants, *motion)
-
-
-def _force_crossings(model: LegModel, phi: float, trajectory: Trajectory, dense: Trajectory,
+def _force_crossings(model: LegModel, phi: float, motion: Motion, dense: Trajectory,
                      force: float, iterations: int = 60) -> np.ndarray:
-    """Instants where the interpolated motion's normal force crosses ``force`` [N]: for each dense
-    interval whose ends lie on both sides, the end of a bisection on the side N ≥ ``force``."""
+    """Instants where the motion's normal force crosses ``force`` [N]: for each dense interval
+    whose ends lie on both sides, the end of a bisection on the side N ≥ ``force``."""
     loaded = dense.grf_normal >= force
     change = np.flatnonzero(loaded[1:] != loaded[:-1])
     if change.size == 0:
@@ -373,11 +364,12 @@ def _force_crossings(model: LegModel, phi: float, trajectory: Trajectory, dense:
     outside = np.where(loaded[change], dense.t[change + 1], dense.t[change])
     for _ in range(iterations):
         middle = 0.5 * (inside + outside)
-        above = _evaluate_at(model, phi, trajectory, middle).grf_normal >= force
+        above = evaluate_samples(model, phi, middle, *motion(middle)).grf_normal >= force
         inside, outside = np.where(above, middle, inside), np.where(above, outside, middle)
     return inside
 
 
-__all__ = ["DENSE_SAMPLES", "JOINTS", "JointValues", "Metrics", "dense_instants", "evaluate_dense",
-           "evaluate_samples", "integrate", "interpolate_motion", "paper_margin", "signed_peak",
-           "summarize", "support_margin", "takeoff_landing", "zmp_exit"]
+__all__ = ["DENSE_SAMPLES", "JOINTS", "JointValues", "Metrics", "Motion", "dense_instants",
+           "evaluate_dense", "evaluate_samples", "integrate", "interpolate_samples", "paper_margin",
+           "sampled_motion", "signed_peak", "summarize", "support_margin", "takeoff_landing",
+           "zmp_exit"]

@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .errors import ProblemError
 from .fileio import atomic_path
 from .flight import FlightPath, flight_path
 from .judge import dense_motion, judge
@@ -75,14 +76,17 @@ class PlottedPlan:
 
 def plotted_plans(results: Mapping[str, PlanResult],
                   samples: int = DENSE_SAMPLES) -> list[PlottedPlan]:
-    """Judge each result (by label) on the dense grid and keep its dense motion for drawing."""
+    """Judge each result (by label) on the dense grid and keep its dense motion for drawing.
+
+    A plan that cannot be judged between its samples (paper-mode samples of a planner without a
+    continuous motion, :func:`jumpopt.judge.plan_motion`) is drawn at its samples, as reported."""
     plans = []
     for k, (label, result) in enumerate(results.items()):
-        if result.problem.evaluation.mode == "paper":
-            motion, judged = result.trajectory, result
-        else:
+        try:
             motion = dense_motion(result, samples)
             judged = judge(result, samples, motion)
+        except ProblemError:
+            motion, judged = result.trajectory, result
         plans.append(PlottedPlan(label=label, result=judged, motion=motion,
                                  model=leg_model(result.problem.robot),
                                  color=_COLORS[k % len(_COLORS)], style=_STYLES[k % len(_STYLES)]))

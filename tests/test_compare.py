@@ -6,17 +6,21 @@ import csv
 import io
 import json
 import math
+import re
+from dataclasses import replace
 
+import numpy as np
 import pytest
 
 from conftest import PROBLEMS, make_problem
 from jumpopt.cli import main
-from jumpopt.compare import HEADLINE, Comparison, compare, select_variants
+from jumpopt.compare import HEADLINE, Comparison, compare, parse_variant, select_variants
 from jumpopt.errors import ProblemError, ResultError
 from jumpopt.heuristic import plan_heuristic
 from jumpopt.judge import judge
+from jumpopt.metrics import evaluate_samples
 from jumpopt.result import PlanResult
-from jumpopt.variants import PlanVariant
+from jumpopt.variants import STANDARD_VARIANTS, PlanVariant
 
 SAMPLES = 401      # a coarser dense grid than the default keeps the tests fast
 HEURISTICS = select_variants(["heuristic", "heuristic_adjusted"])
@@ -72,6 +76,49 @@ def test_gains_have_the_known_signs():
     assert slower["momentum_takeoff"] == pytest.approx(1.0 - 0.4 / 0.5, abs=1e-9)
 
 
+@pytest.fixture(scope="module")
+def with_optimizer() -> Comparison:
+    """Flat ground: the standard variants, and the optimizer minimizing Σ_j max|τ_j| under
+    constraints the heuristic meets at the knots (its own take-off momentum, the ZMP anywhere on
+    the sole, no torque-rate limit), so that its optimum cannot be worse than the heuristic."""
+    problem = make_problem(name="flat")
+    momentum = plan_heuristic(problem).metrics.momentum_takeoff
+    peak = PlanVariant(name="optimized_peak", overrides={
+        "method": "collocation", "collocation.objective": "peak_torque",
+        "collocation.takeoff_momentum": momentum, "collocation.zmp_margin": 0.0,
+        "collocation.torque_rate_limit": 1000.0})
+    return compare(problem, (*STANDARD_VARIANTS, peak), samples=SAMPLES)
+
+
+def test_the_optimizer_gains_where_the_answer_is_known(with_optimizer):
+    assert all(r.success for r in with_optimizer.results), [r.message for r in with_optimizer.results]
+    gains = with_optimizer.gains()
+    heuristic = with_optimizer.result("heuristic").metrics
+    # the peak-torque optimum is no worse than the heuristic, which is (nearly) feasible for it
+    peak = with_optimizer.result("optimized_peak").metrics
+    assert gains["optimized_peak"]["max_abs_torque_sum"] > 0.0
+    assert max(peak.max_abs_torque.to_array()) <= max(heuristic.max_abs_torque.to_array())
+    # the default optimizer takes off with zero momentum (its constraint) and a ZMP 10 mm inside
+    optimized = with_optimizer.result("optimized").metrics
+    assert gains["optimized"]["momentum_takeoff"] == pytest.approx(1.0, abs=1e-6)
+    assert gains["optimized"]["flight_rotation"] == pytest.approx(1.0, abs=1e-6)
+    assert optimized.zmp_margin > 0.0 > heuristic.zmp_margin and gains["optimized"]["zmp_margin"] > 1
+
+
+def test_the_optimizer_is_judged_between_its_knots(with_optimizer, model, tmp_path):
+    """The knots alone under-report the peak-torque plan's torque: between them it needs more."""
+    result = with_optimizer.result("optimized_peak")
+    knots = {k: np.asarray(v) for k, v in result.details["knots"].items()}
+    at_knots = evaluate_samples(model, 0.0, knots["t"], knots["q"], knots["qd"], knots["qdd"])
+    knot_peak = abs(at_knots.tau).max(axis=0)
+    judged = result.metrics.max_abs_torque.to_array()
+    assert all(judged >= knot_peak - 1e-6)
+    assert judged[0] > 1.01 * knot_peak[0]
+    assert result.details["judged"]["motion"] == "collocation knots (trapezoidal interpolant)"
+    saved = PlanResult.read(result.write(tmp_path / "optimized_peak"))
+    assert judge(saved, SAMPLES).metrics == result.metrics
+
+
 def test_gain_directions():
     lower = next(c for c in HEADLINE if c.key == "max_abs_torque.ankle")
     higher = next(c for c in HEADLINE if c.key == "zmp_margin")
@@ -102,11 +149,24 @@ def test_bad_variants_are_named():
         compare(problem, KNOWN, baseline="best")
     with pytest.raises(ProblemError, match=r"variant 'fast': unknown field path 'takeoff_speed'"):
         compare(problem, (PlanVariant(name="fast", overrides={"takeoff_speed": 1.0}),))
+    assert parse_variant("slow:takeoff_velocity=0.4,adjust_com_y=true") == PlanVariant(
+        name="slow", overrides={"takeoff_velocity": 0.4, "adjust_com_y": True})
+    with pytest.raises(ProblemError, match=r"variant 'slow:takeoff_velocity': 'takeoff_velocity' is not"):
+        parse_variant("slow:takeoff_velocity")
 
 
-def test_paper_sampling_cannot_be_judged_between_samples():
+def test_paper_sampling_is_judged_by_the_plan_itself():
+    """A heuristic sampled the paper's way is judged from its continuous plan, like any other."""
+    paper = judge(plan_heuristic(make_problem(evaluation={"mode": "paper"})), SAMPLES).metrics
+    exact = judge(plan_heuristic(make_problem()), SAMPLES).metrics
+    assert paper.max_abs_torque.to_array() == pytest.approx(exact.max_abs_torque.to_array(), rel=1e-6)
+    assert paper.zmp_margin == pytest.approx(exact.zmp_margin, abs=1e-9)
+
+
+def test_a_plan_known_only_by_paper_samples_cannot_be_judged():
+    result = replace(plan_heuristic(make_problem(evaluation={"mode": "paper"})), method="other")
     with pytest.raises(ProblemError, match=r"evaluation\.mode: 'paper' samples joint rates by backward"):
-        compare(make_problem(evaluation={"mode": "paper"}), HEURISTICS, samples=SAMPLES)
+        judge(result, SAMPLES)
 
 
 def test_a_broken_comparison_folder_is_named(comparison, tmp_path):
@@ -145,5 +205,5 @@ def test_cli_plot_names_a_bad_result_file(tmp_path, capsys, damage, message):
     code = main(["plot", str(folder), "--out", str(tmp_path / "figures")])
     _, err = capsys.readouterr()
     assert code == 2 and err.startswith("jumpopt: error: ") and err.count("\n") == 1
-    assert __import__("re").search(message, err), err
+    assert re.search(message, err), err
     assert not (tmp_path / "figures").exists()

@@ -10,44 +10,56 @@ import pytest
 
 from conftest import make_problem
 from jumpopt.heuristic import HeuristicPlan, plan_heuristic
+from jumpopt.judge import judge
 from jumpopt.metrics import (
     dense_instants,
     evaluate_dense,
     evaluate_samples,
-    interpolate_motion,
+    interpolate_samples,
+    sampled_motion,
     summarize,
-    support_margin,
 )
 from jumpopt.result import PlanResult
 
 
-def quintic(coefficients: np.ndarray, t: np.ndarray, order: int) -> np.ndarray:
-    """The ``order``-th derivative of Σ c_i·t^i, per column of ``coefficients`` (6, k)."""
+def cubic(coefficients: np.ndarray, t: np.ndarray, order: int) -> np.ndarray:
+    """The ``order``-th derivative of Σ c_i·t^i, per column of ``coefficients`` (4, 3)."""
     poly = [np.polynomial.Polynomial(coefficients[:, j]).deriv(order) for j in range(3)]
     return np.column_stack([p(t) for p in poly])
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_interpolation_is_exact_for_quintic_motion(seed):
+def test_interpolation_is_exact_for_cubic_motion(seed):
     rng = np.random.default_rng(seed)
-    coefficients = rng.normal(size=(6, 3))
+    coefficients = rng.normal(size=(4, 3))
     knots = np.concatenate([[0.0], np.sort(rng.uniform(0.0, 0.3, 6)), [0.3]])
-    data = [quintic(coefficients, knots, k) for k in range(3)]
+    data = [cubic(coefficients, knots, k) for k in range(3)]
     instants = np.linspace(0.0, 0.3, 97)
-    for k, interpolated in enumerate(interpolate_motion(knots, *data, instants)):
-        expected = quintic(coefficients, instants, k)
-        assert np.max(np.abs(interpolated - expected)) <= 1e-9 * np.max(np.abs(expected)), k
+    for k, interpolated in enumerate(interpolate_samples(knots, *data, instants)):
+        expected = cubic(coefficients, instants, k)
+        assert np.max(np.abs(interpolated - expected)) <= 1e-12 * np.max(np.abs(expected)), k
 
 
 def test_interpolation_returns_the_samples_at_the_samples():
     plan = HeuristicPlan.build(make_problem())
     t = np.linspace(0.0, plan.takeoff_time, 21)
     q, qd, qdd = plan.states(t)
-    back = interpolate_motion(t, q, qd, qdd, t[[0, 5, 20]])
+    back = interpolate_samples(t, q, qd, qdd, t[[0, 5, 20]])
     for array, sampled in zip(back, (q, qd, qdd), strict=True):
         assert np.array_equal(array, sampled[[0, 5, 20]])
     with pytest.raises(ValueError, match="within the sampled interval"):
-        interpolate_motion(t, q, qd, qdd, np.array([t[-1] + 1e-3]))
+        interpolate_samples(t, q, qd, qdd, np.array([t[-1] + 1e-3]))
+
+
+def test_interpolation_does_not_amplify_inconsistent_rates():
+    """Collocation samples' rates are not exactly the derivatives of their angles; a rate off by ε
+    moves the interpolated rate by at most ε and the angle by O(ε·h), never the acceleration."""
+    t = np.linspace(0.0, 0.2, 21)
+    q, qd, qdd = np.zeros((21, 3)), np.zeros((21, 3)), np.zeros((21, 3))
+    qd[10] = 1e-3                                       # an inconsistent rate at one sample
+    angles, rates, accelerations = interpolate_samples(t, q, qd, qdd, np.linspace(0.0, 0.2, 801))
+    assert np.max(np.abs(accelerations)) == 0.0
+    assert np.max(np.abs(rates)) <= 1e-3 and np.max(np.abs(angles)) <= 1e-3 * (t[1] - t[0])
 
 
 def test_dense_grid_holds_the_samples_and_the_paper_instant():
@@ -59,16 +71,17 @@ def test_dense_grid_holds_the_samples_and_the_paper_instant():
 
 
 @pytest.mark.parametrize("tilt", ["0", "pi/18", "-pi/18"])
-def test_dense_evaluation_of_a_heuristic_equals_its_exact_plan(model, tilt):
-    """Interpolating the heuristic's 201 exact samples reproduces the plan itself between them."""
+def test_sampled_motion_of_a_heuristic_is_close_to_the_plan(model, tilt):
+    """The fallback (a plan known only by its samples): 201 exact samples interpolated."""
     result = plan_heuristic(make_problem(tilt=tilt))
-    phi = result.problem.tilt
-    dense = evaluate_dense(model, phi, result.trajectory, result.problem.metrics)
-    exact = evaluate_samples(model, phi, dense.t, *HeuristicPlan.build(result.problem).states(dense.t))
-    assert len(dense) > 2000
-    assert np.max(np.abs(dense.tau - exact.tau)) <= 1e-7
-    loaded = exact.grf_normal >= 0.05 * model.total_mass * model.gravity
-    assert np.max(np.abs(dense.zmp_y - exact.zmp_y)[loaded]) <= 1e-7
+    phi, settings = result.problem.tilt, result.problem.metrics
+    instants = dense_instants(result.trajectory.t)
+    sampled = evaluate_dense(model, phi, sampled_motion(result.trajectory), instants, settings)
+    exact = evaluate_dense(model, phi, HeuristicPlan.build(result.problem).states, instants, settings)
+    assert len(sampled) == len(exact) > 2000
+    assert np.max(np.abs(sampled.tau - exact.tau)) <= 1e-3             # N·m, of peaks ~1.6 N·m
+    assert summarize(model, phi, sampled, settings).zmp_margin == pytest.approx(
+        summarize(model, phi, exact, settings).zmp_margin, abs=3e-4)
 
 
 def test_dense_margin_is_read_where_the_force_reaches_the_threshold(model):
@@ -84,36 +97,26 @@ def test_dense_margin_is_read_where_the_force_reaches_the_threshold(model):
         normal = evaluate_samples(model, 0.0, [middle], *plan.states(np.array([middle]))).grf_normal
         low, high = (middle, high) if normal[0] >= threshold else (low, middle)
     at_threshold = evaluate_samples(model, 0.0, [low], *plan.states(np.array([low])))
-    dense = evaluate_dense(model, 0.0, result.trajectory, result.problem.metrics)
+    dense = evaluate_dense(model, 0.0, plan.states, dense_instants(result.trajectory.t),
+                           result.problem.metrics)
     metrics = summarize(model, 0.0, dense, result.problem.metrics)
-    assert metrics.zmp_margin == pytest.approx(-at_threshold.zmp_y[0], abs=1e-7)
+    assert metrics.zmp_margin == pytest.approx(-at_threshold.zmp_y[0], abs=1e-9)
     assert metrics.zmp_margin == pytest.approx(-0.03419, abs=5e-6)
     assert result.metrics.zmp_margin > -0.004     # the 201-sample grid misses the last 2.5 ms
 
 
-def test_a_zmp_excursion_between_knots_is_flagged(model):
-    """A plan whose ZMP is well inside the sole at every knot and leaves it between them.
-
-    The ankle follows the heuristic plus a sinusoid whose period is the knot spacing: at the knots
-    its value and acceleration vanish, so the knot-only evaluation sees the heuristic's ZMP; between
-    them the ankle accelerates at ±A(2π/h)², which swings the ZMP off the sole."""
-    problem = make_problem(metrics={"zmp_force_threshold": 0.3})
-    plan = HeuristicPlan.build(problem)
-    knots = np.linspace(0.0, plan.takeoff_time, 21)
-    spacing, amplitude = knots[1] - knots[0], 2e-5
-    q, qd, qdd = plan.states(knots)
-    wiggle_rate = amplitude * 2.0 * math.pi / spacing * np.cos(2.0 * math.pi * knots / spacing)
-    qd = qd + np.outer(wiggle_rate, [1.0, 0.0, 0.0])
-    at_knots = evaluate_samples(model, 0.0, knots, q, qd, qdd)
-    knot_metrics = summarize(model, 0.0, at_knots, problem.metrics)
-    dense = evaluate_dense(model, 0.0, at_knots, problem.metrics)
-    dense_metrics = summarize(model, 0.0, dense, problem.metrics)
-    assert knot_metrics.zmp_margin > 0.02                    # ≥ 20 mm inside at every knot
-    assert dense_metrics.zmp_margin < -0.01                  # > 10 mm outside between knots
-    heel, toe = model.support_interval(0.0)
-    loaded = dense.grf_normal >= 0.3 * model.total_mass * model.gravity
-    between = dense.t[loaded][np.argmin(support_margin(dense.zmp_y[loaded], heel, toe))]
-    assert np.min(np.abs(knots - between)) > 0.1 * spacing   # and the excursion is between knots
+def test_a_zmp_excursion_between_knots_is_flagged():
+    """The heuristic planned on 50 knots: at every knot with N ≥ 0.1·M·g the ZMP is 22 mm inside
+    the sole, but between the last loaded knots it leaves the sole by 34 mm, and the judge (the
+    plan's continuous motion on the dense grid) reports that whatever the planner's sampling."""
+    judged = []
+    for samples in (50, 201, 1001):
+        result = plan_heuristic(make_problem(evaluation={"samples": samples}))
+        judged.append(judge(result).metrics.zmp_margin)
+        if samples == 50:
+            assert result.metrics.zmp_margin > 0.02          # the knots see nothing wrong
+    assert judged[0] < -0.034
+    assert judged == pytest.approx([judged[0]] * 3, abs=1e-9)
 
 
 def test_effort_metrics_on_a_known_torque(model):
@@ -135,7 +138,8 @@ def test_effort_metrics_on_a_known_torque(model):
 def test_work_is_the_energy_the_jump_gains(model, tilt):
     """Σ_j ∫τ_j·q̇_j dt = Δ(T + V), and no joint's positive work is below its net work."""
     result = plan_heuristic(make_problem(tilt=tilt))
-    dense = evaluate_dense(model, result.problem.tilt, result.trajectory, result.problem.metrics)
+    dense = evaluate_dense(model, result.problem.tilt, HeuristicPlan.build(result.problem).states,
+                           dense_instants(result.trajectory.t), result.problem.metrics)
     metrics = summarize(model, result.problem.tilt, dense, result.problem.metrics)
     values = model.evaluate(dense.q, dense.qd, dense.qdd, result.problem.tilt)
     energy = values["kinetic_energy"] + values["potential_energy"]

@@ -7,6 +7,8 @@ import pytest
 from conftest import make_problem
 from jumpopt import plots
 from jumpopt.heuristic import plan_heuristic
+from jumpopt.planners import make_planner
+from jumpopt.problem import with_overrides
 from jumpopt.result import PlanResult
 
 SAMPLES = 401
@@ -26,11 +28,11 @@ FIGURES = {
 
 @pytest.fixture(scope="module")
 def results() -> dict[str, PlanResult]:
-    """A heuristic plan of each kind; the optimizer's plans join them once it is available."""
+    """The heuristic and the optimizer on the 10° slope."""
     problem = make_problem(tilt="pi/18", evaluation={"samples": 101})
-    return {"heuristic": plan_heuristic(problem),
-            "heuristic_adjusted": plan_heuristic(make_problem(tilt="pi/18", adjust_com_y=True,
-                                                              evaluation={"samples": 101}))}
+    optimized = make_planner("collocation").solve(with_overrides(problem, {"method": "collocation"}))
+    assert optimized.success, optimized.message
+    return {"heuristic": plan_heuristic(problem), "optimized": optimized}
 
 
 @pytest.fixture(scope="module")
@@ -43,9 +45,9 @@ def test_the_figure_table_is_complete():
 
 
 @pytest.mark.parametrize("name", list(FIGURES))
-@pytest.mark.parametrize("which", ["heuristic", "both"])
+@pytest.mark.parametrize("which", ["heuristic", "optimized"])
 def test_each_figure_writes_a_non_empty_image(tmp_path, plans, name, which):
-    chosen = plans[:1] if which == "heuristic" else plans
+    chosen = {"heuristic": plans[:1], "optimized": plans[1:]}[which]
     figure = FIGURES[name](chosen)
     path = plots.save_figure(figure, tmp_path / f"{name}.png", dpi=60)
     data = path.read_bytes()
@@ -89,10 +91,10 @@ def test_a_failing_drawing_leaves_no_image(tmp_path, plans):
 
 
 def test_figures_from_result_files_alone(tmp_path, results):
-    """`jumpopt plot`: every figure of a result, from its folder."""
-    folder = results["heuristic"].write(tmp_path / "result")
-    written = plots.write_figures({"heuristic": PlanResult.read(folder)}, tmp_path / "figures",
-                                  formats=("png",), animation=False, samples=SAMPLES)
+    """`jumpopt plot`: every figure, both plans overlaid, from their folders alone."""
+    read = {name: PlanResult.read(result.write(tmp_path / name)) for name, result in results.items()}
+    written = plots.write_figures(read, tmp_path / "figures", formats=("png",), animation=False,
+                                  samples=SAMPLES)
     assert sorted(p.name for p in written) == sorted(f"{name}.png" for name in plots.FIGURES)
     assert all(p.stat().st_size > 5000 for p in written)
 
