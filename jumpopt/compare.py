@@ -14,7 +14,8 @@ folder::
 
 The gain of a plan over the baseline is, for a metric where less is better, (|b| − |p|)/|b|, and
 where more is better (margins), (p − b)/|b|: positive always means better. It is undefined (NaN)
-when the baseline is 0.
+when the baseline is a numerical zero (:attr:`MetricColumn.zero`; e.g. the friction ratio a
+heuristic needs on flat ground, 0 up to 3e-9).
 """
 
 from __future__ import annotations
@@ -51,7 +52,8 @@ class MetricColumn:
     """A headline metric: its key in :meth:`PlanResult.flat_row`, how to print it, which way is better.
 
     ``scale`` turns the SI value into ``unit``; ``better`` is ``lower`` (compared by magnitude),
-    ``higher`` or None (no gain, e.g. the take-off time); ``digits`` after the decimal point.
+    ``higher`` or None (no gain, e.g. the take-off time); ``digits`` after the decimal point;
+    ``zero`` [SI]: a baseline this small is a numerical zero (no relative gain over it).
     """
 
     key: str
@@ -60,13 +62,14 @@ class MetricColumn:
     scale: float = 1.0
     better: Literal["lower", "higher"] | None = "lower"
     digits: int = 4
+    zero: float = 1e-12
 
     def gain(self, value: float, baseline: float) -> float:
         """Relative gain of ``value`` over ``baseline`` (positive: better); NaN when undefined."""
         if self.better is None or not (math.isfinite(value) and math.isfinite(baseline)):
             return math.nan
-        if baseline == 0.0:
-            return 0.0 if value == 0.0 else math.nan
+        if abs(baseline) <= self.zero:
+            return 0.0 if abs(value) <= self.zero else math.nan
         if self.better == "lower":
             return (abs(baseline) - abs(value)) / abs(baseline)
         return (value - baseline) / abs(baseline)
@@ -83,7 +86,7 @@ HEADLINE: tuple[MetricColumn, ...] = (
     *(MetricColumn(f"max_abs_velocity.{j}", f"peak |q̇| {j}", "rad/s", digits=3) for j in JOINTS),
     MetricColumn("zmp_margin", "ZMP margin while N ≥ threshold", "mm", 1e3, "higher", 2),
     MetricColumn("zmp_margin_paper", "ZMP margin, paper style (t_to·28/29)", "mm", 1e3, "higher", 2),
-    MetricColumn("friction_ratio_max", "required friction, max |F_t|/N", "", digits=4),
+    MetricColumn("friction_ratio_max", "required friction, max |F_t|/N", "", digits=4, zero=1e-6),
     MetricColumn("momentum_takeoff", "L about the CoM at take-off", "kg·m²/s", digits=5),
     MetricColumn("flight_rotation", "flight rotation β", "deg", _DEG, digits=3),
     MetricColumn("landing_attitude_error", "landing sole tilt, joints held", "deg", _DEG, digits=3),

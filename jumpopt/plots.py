@@ -106,7 +106,7 @@ def new_figure(width: float, height: float, layout: str | None = "constrained") 
     return figure
 
 
-def save_figure(figure: Figure, target: str | Path, dpi: int = 150) -> Path:
+def save_figure(figure: Figure, target: str | Path, dpi: int = 120) -> Path:
     """Write ``figure`` to ``target`` (format from its suffix) atomically; return the path."""
     target = Path(target)
     with atomic_path(target, suffix=target.suffix) as temporary:
@@ -282,9 +282,13 @@ def _ground(axes: Axes, phi: float, y_from: float, y_to: float, offset: float = 
 
 def flight_figure(plans: Sequence[PlottedPlan], count: int = 9) -> Figure:
     """The foot in flight, with the joints held and with the eq. 39 correction (paper Fig. 7)."""
-    figure = new_figure(5.0 * len(plans) + 1.0, 4.6)
-    axes = np.atleast_1d(figure.subplots(1, len(plans), squeeze=False)[0])
-    for ax, plan in zip(axes, plans, strict=True):
+    columns = min(len(plans), 2)
+    rows = math.ceil(len(plans) / columns)
+    figure = new_figure(6.5 * columns, 2.9 * rows + 0.5)
+    axes = figure.subplots(rows, columns, squeeze=False).ravel()
+    for ax in axes[len(plans):]:
+        ax.set_axis_off()
+    for ax, plan in zip(axes, plans, strict=False):
         path = plan_flight(plan, count)
         if path is None:
             ax.text(0.5, 0.5, "no flight: the plan does not take off", ha="center",
@@ -302,19 +306,22 @@ def flight_figure(plans: Sequence[PlottedPlan], count: int = 9) -> Figure:
                     + ("joints held" if which == "held" else "eq. 39 correction"))
         ankle_path = 1e3 * path.held[:, :, 2]
         ax.plot(ankle_path[:, 1], ankle_path[:, 0], color="k", linewidth=0.8, label="ankle path")
-        every = 1e3 * np.concatenate([path.held[:, :, [0, 6]], path.corrected[:, :, [0, 6]]], axis=2)
+        every = 1e3 * np.concatenate([path.held, path.corrected], axis=2)[:, :, [0, 2, 6, 7, 9, 13]]
         low, high = every[:, 1].min() - 25.0, every[:, 1].max() + 25.0
         _ground(ax, plan.phi, low / 1e3, high / 1e3, label="ground")
+        bottom = min(every[:, 0].min(), low * math.tan(plan.phi), high * math.tan(plan.phi))
+        ax.set_xlim(low, high)
+        ax.set_ylim(bottom - 5.0, every[:, 0].max() + 12.0)
         landing, metrics = plan.result.landing, plan.result.metrics
         ax.set_title(f"{plan.label}: β = {math.degrees(landing.rotation):.2f}°, sole tilt "
                      f"{math.degrees(metrics.landing_attitude_error):.2f}° held, "
                      f"{math.degrees(metrics.landing_attitude_error_corrected):.3f}° corrected",
                      fontsize=8)
-        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_aspect("equal", adjustable="box")
         ax.set_xlabel("y [mm]")
         ax.set_ylabel("x [mm]")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="upper right")
+        ax.legend(fontsize=6, loc="upper right")
     figure.suptitle("Foot trajectory in flight, without and with the ankle correction (paper Fig. 7)")
     return figure
 
@@ -326,19 +333,28 @@ def _draw_posture(ax: Axes, joints: np.ndarray, heel: np.ndarray, offset: float,
     ax.plot(y, x, color=color, linewidth=1.6, marker="o", markersize=2.5)
 
 
-def pushoff_strip_figure(plans: Sequence[PlottedPlan], step: float = 0.02,
+def _strip_instants(duration: float, step: float, most: int) -> np.ndarray:
+    """Instants of a strip: every ``step`` s (lengthened to a multiple of 5 ms so that there are at
+    most ``most`` postures), and the take-off."""
+    step = max(step, math.ceil(duration / (most - 1) / 0.005) * 0.005)
+    instants = np.arange(0.0, duration, step)
+    if duration - instants[-1] < 0.25 * step:
+        instants = instants[:-1]
+    return np.append(instants, duration)
+
+
+def pushoff_strip_figure(plans: Sequence[PlottedPlan], step: float = 0.02, most: int = 13,
                          spacing: float = 0.16) -> Figure:
-    """The push-off as stick figures every ``step`` s, side by side ``spacing`` m apart, one row
-    per plan, on the inclined ground; ● CoM, ▲ ZMP (hollow when outside the sole or N < threshold)."""
-    counts = [int(math.floor(p.motion.t[-1] / step)) + 2 for p in plans]
-    extent = (max(counts) - 1) * spacing + 0.2                      # y range of a row [m]
-    width = min(1.5 + 2.4 * extent / 0.62, 24.0)                    # a row is ~0.62 m tall
+    """The push-off as stick figures every ``step`` s (at most ``most`` per plan), side by side
+    ``spacing`` m apart, one row per plan, on the inclined ground; ● CoM, ▲ ZMP (hollow when
+    outside the sole or N below the margin's threshold)."""
+    rows = [_strip_instants(float(p.motion.t[-1]), step, most) for p in plans]
+    extent = (max(len(r) for r in rows) - 1) * spacing + 0.2          # y range of a row [m]
+    width = min(1.5 + 2.4 * extent / 0.62, 24.0)                      # a row is ~0.62 m tall
     figure = new_figure(width, 3.2 * len(plans))
     axes = figure.subplots(len(plans), 1, squeeze=False)[:, 0]
-    for ax, plan, count in zip(axes, plans, counts, strict=True):
+    for ax, plan, instants in zip(axes, plans, rows, strict=True):
         motion = plan.motion
-        instants = np.append(np.arange(count - 1) * step, motion.t[-1])
-        instants = instants[instants <= motion.t[-1]]
         heel_y, toe_y = plan.model.support_interval(plan.phi)
         threshold = plan.result.metrics.zmp_force_threshold * plan.weight
         for k, instant in enumerate(instants):
@@ -351,17 +367,20 @@ def pushoff_strip_figure(plans: Sequence[PlottedPlan], step: float = 0.02,
             _draw_posture(ax, joints, heel, offset, plan.color)
             com = motion.com[i]
             ax.plot(1e3 * (com[1] + offset), 1e3 * com[0], "o", color="k", markersize=5)
-            zmp = motion.zmp_y[i] if np.isfinite(motion.zmp_y[i]) else toe_y + 1.0
-            inside = heel_y <= zmp <= toe_y and motion.grf_normal[i] >= threshold
-            zmp = min(max(zmp, heel_y - 0.02), toe_y + 0.03)
-            ax.plot(1e3 * (zmp + offset), 1e3 * zmp * math.tan(plan.phi), "^", markersize=7,
-                    color="tab:red", markerfacecolor="tab:red" if inside else "none")
+            loaded = motion.grf_normal[i] >= threshold and np.isfinite(motion.zmp_y[i])
+            if loaded:
+                zmp = float(motion.zmp_y[i])
+                inside = heel_y <= zmp <= toe_y
+                zmp = min(max(zmp, heel_y - 0.02), toe_y + 0.03)
+                ax.plot(1e3 * (zmp + offset), 1e3 * zmp * math.tan(plan.phi), "^", markersize=7,
+                        color="tab:red", markerfacecolor="tab:red" if inside else "none")
             ax.text(1e3 * (offset - 0.05), 1e3 * (heel_y * math.tan(plan.phi)) - 30.0,
                     f"{1e3 * motion.t[i]:.0f} ms", fontsize=7, ha="center")
+        shown = instants[1] - instants[0] if len(instants) > 1 else step
         ax.set_aspect("equal")
-        ax.set_title(f"{plan.label}: push-off, every {1e3 * step:g} ms "
-                     f"(● CoM, ▲ ZMP, hollow: outside the sole or N < threshold)", fontsize=9)
-        ax.set_xlabel("y [mm] (postures shifted by %g mm)" % (1e3 * spacing))
+        ax.set_title(f"{plan.label}: push-off, every {1e3 * shown:g} ms (● CoM; ▲ ZMP while "
+                     f"N ≥ threshold, hollow when outside the sole)", fontsize=9)
+        ax.set_xlabel(f"y [mm] (postures shifted by {1e3 * spacing:g} mm)")
         ax.set_ylabel("x [mm]")
     figure.suptitle("Push-off on the inclined plane")
     return figure
@@ -386,8 +405,8 @@ def _jump_frames(plan: PlottedPlan, frame_step: float) -> list[tuple[np.ndarray,
     return frames
 
 
-def write_animation(plans: Sequence[PlottedPlan], target: str | Path, frame_step: float = 0.005,
-                    fps: int = 20, dpi: int = 80) -> Path:
+def write_animation(plans: Sequence[PlottedPlan], target: str | Path, frame_step: float = 0.008,
+                    fps: int = 20, dpi: int = 72) -> Path:
     """An animated GIF of the whole jump, one panel per plan (push-off, then the paper's flight
     estimate with the ankle correction), written atomically with matplotlib's Pillow writer."""
     from matplotlib.animation import PillowWriter

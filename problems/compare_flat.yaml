@@ -1,6 +1,9 @@
 # The comparison of issue 4 on flat ground: the paper's jump (Table II, case 3) planned by the
 # heuristic without and with the y_CoM adjustment (identical when flat) and by the optimizer.
-#   jumpopt compare problems/compare_flat.yaml --out results/compare/flat
+#   jumpopt compare problems/compare_flat.yaml --out results/compare/flat \
+#       --variant optimized_peak:method=collocation,collocation.objective=peak_torque
+# ('optimized' minimizes the integral of |tau|^2, the default objective; 'optimized_peak' the sum
+# of the joints' peak |tau|; both with the default constraints of CollocationSettings.)
 name: compare_flat
 method: heuristic             # the base; each variant sets its own method (jumpopt/variants.py)
 robot: robots/miyadaira2018.yaml

@@ -1,6 +1,9 @@
 # The comparison of issue 4 on a 10° slope: the paper's jump of Table II, cases 1 and 6, planned by the
 # heuristic without and with the y_CoM adjustment and by the optimizer.
-#   jumpopt compare problems/compare_tilt_10deg.yaml --out results/compare/tilt_10deg
+#   jumpopt compare problems/compare_tilt_10deg.yaml --out results/compare/tilt_10deg \
+#       --variant optimized_peak:method=collocation,collocation.objective=peak_torque
+# ('optimized' minimizes the integral of |tau|^2, the default objective; 'optimized_peak' the sum
+# of the joints' peak |tau|; both with the default constraints of CollocationSettings.)
 name: compare_tilt_10deg
 method: heuristic             # the base; each variant sets its own method (jumpopt/variants.py)
 robot: robots/miyadaira2018.yaml

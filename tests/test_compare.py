@@ -125,6 +125,8 @@ def test_gain_directions():
     assert lower.gain(0.5, 1.0) == 0.5 and lower.gain(-1.5, -1.0) == -0.5
     assert higher.gain(0.01, -0.005) == pytest.approx(3.0) and higher.gain(-0.01, -0.005) == -1.0
     assert math.isnan(lower.gain(1.0, 0.0)) and lower.gain(0.0, 0.0) == 0.0
+    friction = next(c for c in HEADLINE if c.key == "friction_ratio_max")
+    assert math.isnan(friction.gain(0.1, 3e-9))             # flat ground: the heuristic needs none
 
 
 def test_files_hold_one_row_per_plan(comparison, folder):
