@@ -2,23 +2,34 @@
 
 :func:`evaluate_samples` turns sampled joint motion (q, q̇, q̈ at times t) into the full trajectory
 table through the symbolic model (torques by inverse dynamics, CoM, ZMP, momentum, ground
-reaction); :func:`summarize` turns a trajectory table into the push-off metrics. Both planners call
-these two functions and nothing else, so their numbers compare fairly.
+reaction); :func:`summarize` turns a trajectory table into the push-off and landing metrics. Both
+planners call these two functions and nothing else, so their numbers compare fairly.
+
+:func:`evaluate_dense` evaluates a plan's continuous motion on a dense grid, refined where the
+normal force crosses the margin's threshold, so that what happens between a planner's samples or
+an optimizer's knots is seen. The comparison harness judges every plan this way
+(:mod:`jumpopt.judge` supplies each plan's continuous motion).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
+from .errors import PostureError
+from .flight import Landing, landing_attitude_errors, paper_landing_estimate
 from .problem import MetricSettings
 from .robot import JOINTS, LegModel
 from .trajectory import Trajectory
 
 #: The paper's stability margin is read at the last of its 30 samples before take-off (MODEL.md §3).
 PAPER_MARGIN_FRACTION = 1.0 - 1.0 / 29.0
+#: Uniform instants of the dense grid on which :func:`evaluate_dense` judges a plan (0.1 ms apart
+#: for the paper's 0.21 s push-off); the plan's own samples are added to them.
+DENSE_SAMPLES = 2001
 
 
 @dataclass(frozen=True)
@@ -55,12 +66,27 @@ class Metrics:
       the side of the printed sign of Tables III–IV: the side of the signal's time average (the
       paper's θ̈4 max is the accelerating peak, not the take-off dip);
     * ``max_abs_torque`` / ``max_abs_velocity`` [N·m, rad/s]: per joint, max |·| over the push-off;
+      ``max_abs_torque_sum`` [N·m] = Σ_j max|τ_j| (what the optimizer's ``peak_torque`` term
+      minimizes);
     * ``friction_ratio_max``: max |F_t|/N over the same samples as the margin (the friction
       coefficient the plan needs);
     * ``min_normal_force`` [N]: the smallest normal force over the push-off before take-off;
     * ``zmp_exit_time`` [s]: the first instant the ZMP leaves the sole before take-off (linear
       interpolation between samples; NaN if it never does), and ``zmp_exit_normal_ratio`` the
-      normal force then, as a fraction of M·g.
+      normal force then, as a fraction of M·g;
+    * ``rms_torque`` [N·m]: per joint, √(∫τ² dt / t_to) (trapezoidal rule over the samples);
+    * ``work`` [J]: per joint, the net mechanical work ∫τ·q̇ dt; ``positive_work`` [J]: per joint,
+      ∫max(τ·q̇, 0) dt (what a motor that cannot recover energy spends); ``positive_work_total``
+      their sum over the joints;
+    * landing, from the paper's flight estimate of the take-off sample (:mod:`jumpopt.flight`,
+      eqs. 26–39): ``flight_rotation`` β = ω·t_flight [rad] (eq. 28); ``landing_attitude_error``
+      [rad], the sole's angle to the ground at touchdown with the joints held at their take-off
+      angles (= β in the paper's rigid-body estimate; > 0: the toe lands first);
+      ``landing_attitude_error_corrected`` [rad], the same with the ankle correction of eq. 39
+      applied in flight, i.e. what the paper's neglect of the foot's reaction leaves (first order,
+      :func:`jumpopt.flight.landing_attitude_errors`); ``landing_stable``: the CoG's projection
+      lies inside the landed foot; ``landing_margin`` [m], its distance to the nearer edge
+      (negative outside). NaN (and not stable) when the plan does not take off upwards.
     """
 
     takeoff_time: float
@@ -73,23 +99,31 @@ class Metrics:
     peak_acceleration: JointValues
     max_abs_torque: JointValues
     max_abs_velocity: JointValues
+    max_abs_torque_sum: float
     friction_ratio_max: float
     min_normal_force: float
     zmp_force_threshold: float
     zmp_exit_time: float
     zmp_exit_normal_ratio: float
+    rms_torque: JointValues
+    work: JointValues
+    positive_work: JointValues
+    positive_work_total: float
+    flight_rotation: float
+    landing_attitude_error: float
+    landing_attitude_error_corrected: float
+    landing_stable: bool
+    landing_margin: float
 
     def to_dict(self) -> dict[str, object]:
         return asdict(self)
 
     @classmethod
     def from_dict(cls, data: dict[str, object]) -> Metrics:
-        joint_fields = {"peak_torque", "peak_velocity", "peak_acceleration", "max_abs_torque",
-                        "max_abs_velocity"}
         values = {}
-        for name in cls.__dataclass_fields__:
-            value = data[name]
-            values[name] = JointValues(**value) if name in joint_fields else value
+        for item in fields(cls):
+            value = data[item.name]
+            values[item.name] = JointValues(**value) if item.type == "JointValues" else value
         return cls(**values)
 
 
@@ -155,12 +189,31 @@ def paper_margin(trajectory: Trajectory, probe: Trajectory | None = None) -> flo
     return float(-np.interp(instant, trajectory.t[before], trajectory.zmp_y[before]))
 
 
+def integrate(values: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """∫ values dt over the samples by the trapezoidal rule; ``values`` (n,) or (n, k), ``t`` (n,)."""
+    values = np.asarray(values, dtype=float)
+    steps = np.diff(t).reshape((-1,) + (1,) * (values.ndim - 1))
+    return np.sum(0.5 * (values[1:] + values[:-1]) * steps, axis=0)
+
+
+def takeoff_landing(model: LegModel, phi: float, trajectory: Trajectory) -> Landing | None:
+    """The paper's landing estimate from the take-off (last) sample; None if there is no flight."""
+    try:
+        return paper_landing_estimate(model, phi, trajectory.q[-1], trajectory.qd[-1],
+                                      trajectory.com_velocity[-1])
+    except PostureError:      # the CoM does not leave the ground upwards, or never lands
+        return None
+
+
 def summarize(model: LegModel, phi: float, trajectory: Trajectory, settings: MetricSettings,
-              probe: Trajectory | None = None) -> Metrics:
-    """The push-off metrics of ``trajectory`` (its last sample is the take-off instant).
+              probe: Trajectory | None = None, landing: Landing | None = None) -> Metrics:
+    """The push-off and landing metrics of ``trajectory`` (its last sample is the take-off instant).
 
     ``probe``: the plan evaluated at t_to·(1 − 1/29) for the paper-style margin (optional).
+    ``landing``: the paper's landing estimate of the take-off sample; computed here when not given.
     """
+    if landing is None:
+        landing = takeoff_landing(model, phi, trajectory)
     weight = model.total_mass * model.gravity
     loaded = trajectory.grf_normal >= settings.zmp_force_threshold * weight
     heel_y, toe_y = model.support_interval(phi)
@@ -179,12 +232,141 @@ def summarize(model: LegModel, phi: float, trajectory: Trajectory, settings: Met
         peak_acceleration=JointValues.from_array(signed_peak(trajectory.qdd)),
         max_abs_torque=JointValues.from_array(np.abs(trajectory.tau).max(axis=0)),
         max_abs_velocity=JointValues.from_array(np.abs(trajectory.qd).max(axis=0)),
+        max_abs_torque_sum=float(np.abs(trajectory.tau).max(axis=0).sum()),
         friction_ratio_max=float(friction.max()) if friction.size else math.nan,
         min_normal_force=float(trajectory.grf_normal[:-1].min()),
         zmp_force_threshold=settings.zmp_force_threshold,
         zmp_exit_time=exit_time,
         zmp_exit_normal_ratio=exit_ratio,
+        **_effort(trajectory),
+        **_landing_metrics(model, phi, trajectory, landing),
     )
+
+
+def _effort(trajectory: Trajectory) -> dict[str, object]:
+    """RMS torque, net and positive mechanical work per joint (trapezoidal rule)."""
+    t = trajectory.t
+    duration = float(t[-1] - t[0])
+    power = trajectory.tau * trajectory.qd                       # (n, 3) [W]
+    positive = integrate(np.maximum(power, 0.0), t)
+    return {
+        "rms_torque": JointValues.from_array(np.sqrt(integrate(trajectory.tau**2, t) / duration)),
+        "work": JointValues.from_array(integrate(power, t)),
+        "positive_work": JointValues.from_array(positive),
+        "positive_work_total": float(positive.sum()),
+    }
+
+
+def _landing_metrics(model: LegModel, phi: float, trajectory: Trajectory,
+                     landing: Landing | None) -> dict[str, object]:
+    if landing is None:
+        return {"flight_rotation": math.nan, "landing_attitude_error": math.nan,
+                "landing_attitude_error_corrected": math.nan, "landing_stable": False,
+                "landing_margin": math.nan}
+    held, corrected = landing_attitude_errors(model, phi, trajectory.q[-1], landing)
+    return {"flight_rotation": landing.rotation, "landing_attitude_error": held,
+            "landing_attitude_error_corrected": corrected, "landing_stable": landing.stable,
+            "landing_margin": landing.stability_margin}
+
+
+# --------------------------------------------------------------------------------------------
+# Judging a plan on a dense grid
+# --------------------------------------------------------------------------------------------
+#: A plan's continuous motion: times (m,) [s] → (q, q̇, q̈), each (m, 3).
+Motion = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
+
+
+def _cubic_hermite(t: np.ndarray, values: np.ndarray, slopes: np.ndarray, k: np.ndarray,
+                   s: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """The cubic through values[k], values[k+1] with slopes[k], slopes[k+1], at s ∈ [0, 1]."""
+    s, h = s[:, None], h[:, None]
+    h00, h10 = (1 + 2 * s) * (1 - s) ** 2, s * (1 - s) ** 2
+    h01, h11 = s**2 * (3 - 2 * s), s**2 * (s - 1)
+    return (h00 * values[k] + h10 * h * slopes[k] + h01 * values[k + 1]
+            + h11 * h * slopes[k + 1])
+
+
+def interpolate_samples(t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                        instants: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Sampled motion between its samples, each quantity interpolated as a value of its own.
+
+    ``t`` (n,) increasing [s]; ``q``, ``qd``, ``qdd`` (n, 3); ``instants`` (m,) within
+    [t[0], t[-1]]. q is the cubic Hermite interpolant with slopes q̇, q̇ the one with slopes q̈, q̈
+    linear; at a sample every value is the sample's. Nothing is differentiated, so samples whose
+    rates are not exactly the derivatives of their angles (a collocation solution's are not, to
+    the order of its scheme) are not amplified into spurious accelerations.
+    """
+    t, instants = np.asarray(t, dtype=float), np.asarray(instants, dtype=float)
+    if instants.min() < t[0] or instants.max() > t[-1]:
+        raise ValueError("interpolation instants must lie within the sampled interval")
+    k = np.clip(np.searchsorted(t, instants, side="right") - 1, 0, len(t) - 2)
+    h = t[k + 1] - t[k]
+    s = (instants - t[k]) / h
+    angles = _cubic_hermite(t, q, qd, k, s, h)
+    rates = _cubic_hermite(t, qd, qdd, k, s, h)
+    accelerations = qdd[k] + (qdd[k + 1] - qdd[k]) * s[:, None]
+    nearest = np.clip(np.searchsorted(t, instants), 0, len(t) - 1)
+    hit = t[nearest] == instants
+    for array, sampled in ((angles, q), (rates, qd), (accelerations, qdd)):
+        array[hit] = sampled[nearest[hit]]
+    return angles, rates, accelerations
+
+
+def sampled_motion(trajectory: Trajectory) -> Motion:
+    """The :data:`Motion` of a trajectory table between its samples (:func:`interpolate_samples`)."""
+    def motion(instants: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return interpolate_samples(trajectory.t, trajectory.q, trajectory.qd, trajectory.qdd,
+                                   instants)
+
+    return motion
+
+
+def dense_instants(t: np.ndarray, samples: int = DENSE_SAMPLES) -> np.ndarray:
+    """The dense grid of a plan sampled at ``t`` (n,), increasing: every sample of ``t``, plus
+    ``samples`` uniform instants over [t[0], t[-1]] and the paper's margin instant t_to·(1 − 1/29),
+    leaving out those closer than 1e-9·(t[-1] − t[0]) to a sample."""
+    t = np.asarray(t, dtype=float)
+    extra = np.append(np.linspace(t[0], t[-1], samples), float(t[-1]) * PAPER_MARGIN_FRACTION)
+    extra = extra[(extra > t[0]) & (extra < t[-1])]
+    upper = np.clip(np.searchsorted(t, extra), 1, len(t) - 1)
+    nearest = np.minimum(np.abs(extra - t[upper - 1]), np.abs(t[upper] - extra))
+    return np.union1d(t, extra[nearest > 1e-9 * float(t[-1] - t[0])])
+
+
+def evaluate_dense(model: LegModel, phi: float, motion: Motion, instants: np.ndarray,
+                   settings: MetricSettings) -> Trajectory:
+    """A plan's continuous ``motion`` evaluated at ``instants`` (increasing, the last one the
+    take-off) and at every instant where the normal force crosses ``settings.zmp_force_threshold``·M·g.
+
+    Torques are the inverse dynamics of the motion (eq. 7). The crossings are found by bisection on
+    the motion, keeping the loaded side: the ZMP margin and the friction ratio are extrema over the
+    samples with N above the threshold, and the ZMP runs away steeply as the force falls, so they
+    are read at the boundary itself, not at whichever sample happens to lie nearest to it.
+    """
+    dense = evaluate_samples(model, phi, instants, *motion(instants))
+    crossings = _force_crossings(model, phi, motion, dense,
+                                 settings.zmp_force_threshold * model.total_mass * model.gravity)
+    if crossings.size == 0:
+        return dense
+    instants = np.union1d(instants, crossings)
+    return evaluate_samples(model, phi, instants, *motion(instants))
+
+
+def _force_crossings(model: LegModel, phi: float, motion: Motion, dense: Trajectory,
+                     force: float, iterations: int = 60) -> np.ndarray:
+    """Instants where the motion's normal force crosses ``force`` [N]: for each dense interval
+    whose ends lie on both sides, the end of a bisection on the side N ≥ ``force``."""
+    loaded = dense.grf_normal >= force
+    change = np.flatnonzero(loaded[1:] != loaded[:-1])
+    if change.size == 0:
+        return np.empty(0)
+    inside = np.where(loaded[change], dense.t[change], dense.t[change + 1])
+    outside = np.where(loaded[change], dense.t[change + 1], dense.t[change])
+    for _ in range(iterations):
+        middle = 0.5 * (inside + outside)
+        above = evaluate_samples(model, phi, middle, *motion(middle)).grf_normal >= force
+        inside, outside = np.where(above, middle, inside), np.where(above, outside, middle)
+    return inside
 
 
 def evaluate_flight_samples(model: LegModel, t: np.ndarray, Q: np.ndarray, dQ: np.ndarray,
@@ -272,6 +454,8 @@ def landing_summary(model: LegModel, phi: float, trajectory: Trajectory,
     }
 
 
-__all__ = ["JOINTS", "JointValues", "Metrics", "evaluate_flight_samples", "evaluate_samples",
-           "flight_summary", "landing_summary", "on_landed_foot", "paper_margin", "signed_peak",
-           "summarize", "support_margin", "touchdown_summary", "zmp_exit"]
+__all__ = ["DENSE_SAMPLES", "JOINTS", "JointValues", "Metrics", "Motion", "dense_instants",
+           "evaluate_dense", "evaluate_flight_samples", "evaluate_samples", "flight_summary",
+           "integrate", "interpolate_samples", "landing_summary", "on_landed_foot", "paper_margin",
+           "sampled_motion", "signed_peak", "summarize", "support_margin", "takeoff_landing",
+           "touchdown_summary", "zmp_exit"]
