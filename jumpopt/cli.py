@@ -44,6 +44,29 @@ def _reproduce(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    from .sweep import run_sweep
+
+    result = run_sweep(Path(args.sweep), args.out, workers=args.workers, executor=args.executor,
+                       scheduler=args.scheduler, warm_start=not args.cold, progress=not args.quiet)
+    counts = result.counts()
+    print(f"{result.sweep.name}: {result.sweep.point_count} points x {len(result.sweep.variants)} "
+          "variants: " + ", ".join(f"{counts[o]} {o}" for o in counts)
+          + f"; sweep.csv, report.md and figures in {args.out}")
+    if not result.complete:
+        print(f"jumpopt: {counts['crash']} point(s) crashed (tracebacks in their point.json); "
+              "run the same command again to retry them", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="jumpopt", description="Plan the squat jump of a 3-DOF leg on an inclined plane.")
@@ -59,6 +82,21 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--out", default="results/paper_reproduction",
                            help="folder for table2.csv, table3.csv, table4.csv and report.md")
     reproduce.set_defaults(run=_reproduce)
+
+    sweep = commands.add_parser("sweep", help="run a sweep file: many problems, several planners")
+    sweep.add_argument("sweep", help="sweep YAML file")
+    sweep.add_argument("--out", required=True,
+                       help="output folder (run again into the same folder to resume)")
+    sweep.add_argument("--workers", type=_positive_int, default=None,
+                       help="worker processes (default: one per core)")
+    sweep.add_argument("--executor", choices=("process", "dask", "serial"), default="process",
+                       help="process pool (default), Dask cluster, or this process")
+    sweep.add_argument("--scheduler", default=None,
+                       help="address of a Dask scheduler, e.g. tcp://host:8786 (implies dask)")
+    sweep.add_argument("--cold", action="store_true",
+                       help="no warm starts: every solve starts cold")
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    sweep.set_defaults(run=_sweep)
     return parser
 
 

@@ -251,9 +251,9 @@ class JumpProblem(StrictModel):
         return hashlib.sha256(payload.encode()).hexdigest()[:16]
 
 
-def _set_path(data: Any, path: str, value: Any) -> None:
-    """Set ``value`` at a field path such as ``tilt``, ``collocation.knots`` or
-    ``robot.links[0].limits.torque`` in plain (JSON-like) data; ``KeyError`` names a bad step."""
+def field_path_steps(path: str) -> list[str | int]:
+    """The steps of a field path: ``"robot.links[0].limits.torque"`` -> ``["robot", "links", 0,
+    "limits", "torque"]``; ``KeyError`` names a malformed path."""
     steps: list[str | int] = []
     for part in path.split("."):
         name, _, rest = part.partition("[")
@@ -267,6 +267,13 @@ def _set_path(data: Any, path: str, value: Any) -> None:
             rest = rest.lstrip("[")
     if not steps:
         raise KeyError(f"{path!r}: empty field path")
+    return steps
+
+
+def _walk(data: Any, path: str) -> tuple[Any, str | int]:
+    """The container holding the last step of ``path`` in plain data, and that step."""
+    steps = field_path_steps(path)
+
     def spelled(upto: int) -> str:
         text = ""
         for step in steps[:upto]:
@@ -282,9 +289,28 @@ def _set_path(data: Any, path: str, value: Any) -> None:
         elif not isinstance(node, dict) or step not in node:
             raise KeyError(f"{path!r}: no field {step!r} (at {where!r})")
         if depth == len(steps) - 1:
-            node[step] = value
-        else:
-            node = node[step]
+            return node, step
+        node = node[step]
+    raise AssertionError("unreachable: a field path has at least one step")
+
+
+def _set_path(data: Any, path: str, value: Any) -> None:
+    """Set ``value`` at a field path such as ``tilt``, ``collocation.knots`` or
+    ``robot.links[0].limits.torque`` in plain (JSON-like) data; ``KeyError`` names a bad step."""
+    node, step = _walk(data, path)
+    node[step] = value
+
+
+def field_value(problem: JumpProblem, path: str, source: str = "field path") -> Any:
+    """The value at a field path of ``problem``, as plain data (angles in radians).
+
+    Raises :class:`ProblemError` naming ``source`` when the path does not exist.
+    """
+    try:
+        node, step = _walk(problem.to_data(), path)
+    except KeyError as exc:
+        raise ProblemError(f"{source}: unknown field path {exc.args[0]}") from None
+    return node[step]
 
 
 def with_overrides(problem: JumpProblem, overrides: dict[str, Any],

@@ -108,11 +108,21 @@ class PlanResult:
             if not path.is_file():
                 raise ResultError(f"{path}: missing from the result folder")
         try:
-            summary = json.loads(summary_path.read_text(encoding="utf-8"), parse_constant=None)
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            summary_text = summary_path.read_text(encoding="utf-8")
+        except UnicodeDecodeError as exc:
             raise ResultError(f"{summary_path}: not valid JSON ({exc})") from None
-        trajectory = Trajectory.from_csv(trajectory_path.read_text(encoding="utf-8"),
-                                         str(trajectory_path))
+        return cls.parse(summary_text, trajectory_path.read_text(encoding="utf-8"), folder)
+
+    @classmethod
+    def parse(cls, summary_text: str, trajectory_text: str, folder: str | Path) -> PlanResult:
+        """The result from the texts of ``summary.json`` and ``trajectory.csv`` (e.g. sent by
+        another process); ``folder`` names them in :class:`ResultError` messages."""
+        summary_path, trajectory_path = Path(folder) / SUMMARY_FILE, Path(folder) / TRAJECTORY_FILE
+        try:
+            summary = json.loads(summary_text, parse_constant=None)
+        except json.JSONDecodeError as exc:
+            raise ResultError(f"{summary_path}: not valid JSON ({exc})") from None
+        trajectory = Trajectory.from_csv(trajectory_text, str(trajectory_path))
         try:
             problem = problem_from_data(summary["problem"], f"{summary_path}: problem")
             metrics = Metrics.from_dict(_nan_for_null(summary))

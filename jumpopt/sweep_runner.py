@@ -1,0 +1,409 @@
+"""Running a sweep's tasks: worker processes or a Dask cluster, continuation, progress.
+
+Only plain data crosses a process boundary. A task sent to a worker is a dict: the variant name,
+the point index, the problem as :meth:`~jumpopt.problem.JumpProblem.to_data`, and optionally the
+warm start as the texts of a finished neighbour's ``summary.json`` and ``trajectory.csv``. The
+worker answers with a dict: the outcome, the result's summary and trajectory CSV text, its flat
+row and the limit check. The parent alone writes the output folder, so the workers of a remote
+Dask cluster need no shared file system.
+
+Each worker process builds one planner session per method, on first use
+(:func:`planner_session`), and reuses it for every point it solves; processes are started with
+``spawn``, so nothing relies on ``fork`` inheriting CasADi objects.
+
+Continuation (:class:`ContinuationScheduler`): the points of one variant that differ only in the
+first axis form a chain. The next task given to a free worker is, in order of preference, a
+pending point next to a finished point of its chain; the first point of a chain not yet started;
+else the pending point farthest from any finished or running point of its chain (a new seed, so
+two workers can extend one chain from both ends). Each task starts from the nearest finished,
+successful point of its chain (``warm_start``), or cold when there is none.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import contextlib
+import functools
+import multiprocessing
+import os
+import socket
+import time
+import traceback
+from collections.abc import Callable, Iterator
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .errors import JumpoptError, ProblemError
+from .planners import FunctionPlanner, Planner, make_planner
+from .problem import problem_from_data
+from .result import PlanResult
+from .sweep import Sweep
+from .sweep_store import USABLE, PointRecord, SweepStore
+
+EXECUTORS = ("process", "dask", "serial")
+#: Relative slack before a plan counts as over a torque or speed limit (solver tolerance).
+LIMIT_TOLERANCE = 1e-6
+#: Slack [rad] before a plan counts as outside a position limit.
+POSITION_TOLERANCE = 1e-9
+
+TaskKey = tuple[str, int]
+
+
+# -- in the worker ------------------------------------------------------------------------------
+@functools.cache
+def planner_session(method: str) -> Planner:
+    """This process's planner session for ``method``, built on first use and then reused."""
+    return make_planner(method)
+
+
+def limit_usage(result: PlanResult) -> dict[str, float | None]:
+    """How much of the robot's joint limits a plan uses.
+
+    ``torque_ratio`` / ``velocity_ratio``: max over joints and samples of |τ|/τ_max and
+    |q̇|/q̇_max (> 1: over the limit); ``actuator_ratio``: max |τ|/(τ_stall·(1 − |q̇|/ω_0)) for the
+    joints with an actuator model (None without); ``position_excess`` [rad]: how far the plan
+    leaves the position limits (0 inside).
+    """
+    links = result.problem.robot.links
+    trajectory = result.trajectory
+    torque = np.abs(trajectory.tau).max(axis=0) / [link.limits.torque for link in links]
+    speed = np.abs(trajectory.qd).max(axis=0) / [link.limits.velocity for link in links]
+    lower = np.array([link.limits.position[0] for link in links])
+    upper = np.array([link.limits.position[1] for link in links])
+    excess = max(0.0, float(np.max(lower - trajectory.q.min(axis=0))),
+                 float(np.max(trajectory.q.max(axis=0) - upper)))
+    actuator = None
+    for k, link in enumerate(links):
+        if link.actuator is not None:
+            available = link.actuator.stall_torque * (
+                1.0 - np.abs(trajectory.qd[:, k]) / link.actuator.no_load_speed)
+            with np.errstate(divide="ignore"):
+                ratio = float(np.max(np.abs(trajectory.tau[:, k]) / np.maximum(available, 0.0)))
+            actuator = ratio if actuator is None else max(actuator, ratio)
+    return {"torque_ratio": float(torque.max()), "velocity_ratio": float(speed.max()),
+            "actuator_ratio": actuator, "position_excess": excess}
+
+
+def classify(result: PlanResult, limits: dict[str, float | None]) -> tuple[str, str]:
+    """The outcome of a returned plan and its reason (see :data:`jumpopt.sweep_store.OUTCOMES`)."""
+    if not result.success:
+        return "failed", result.message or result.status
+    problems = []
+    joints = [link.joint for link in result.problem.robot.links]
+    for name, unit, column, bound in (("torque", "N·m", result.trajectory.tau, "torque"),
+                                      ("speed", "rad/s", result.trajectory.qd, "velocity")):
+        peaks = np.abs(column).max(axis=0)
+        for joint, peak, link in zip(joints, peaks, result.problem.robot.links, strict=True):
+            limit = getattr(link.limits, bound)
+            if peak > limit * (1.0 + LIMIT_TOLERANCE):
+                problems.append(f"{joint} {name} {peak:.4g} {unit} exceeds its limit {limit:.4g} {unit}")
+    if (limits["actuator_ratio"] or 0.0) > 1.0 + LIMIT_TOLERANCE:
+        problems.append(f"the torque exceeds the actuator's torque-speed line "
+                        f"({limits['actuator_ratio']:.4g} of it)")
+    if limits["position_excess"] > POSITION_TOLERANCE:
+        problems.append(f"a joint leaves its position limits by {limits['position_excess']:.4g} rad")
+    return ("over_limits", "; ".join(problems)) if problems else ("ok", "")
+
+
+def _warm_start(session: Planner, payload: dict[str, str] | None) -> PlanResult | None:
+    if payload is None or isinstance(session, FunctionPlanner):   # a direct planner ignores it
+        return None
+    return PlanResult.parse(payload["summary"], payload["trajectory"], payload["folder"])
+
+
+def solve_point(task: dict[str, Any]) -> dict[str, Any]:
+    """Solve one task in a worker process; plain data in and out (see the module docstring).
+
+    A :class:`~jumpopt.errors.JumpoptError` raised by the planner (a point it cannot plan, such as
+    an unreachable posture) is returned as the outcome ``error`` with its message.
+    """
+    answer: dict[str, Any] = {"variant": task["variant"], "point": task["point"],
+                              "worker": {"host": socket.gethostname(), "pid": os.getpid()},
+                              "summary": None, "trajectory_csv": None, "row": {}, "limits": {},
+                              "solve_time": None}
+    try:
+        problem = problem_from_data(task["problem"], f"point {task['point']}")
+        session = planner_session(problem.method)
+        warm = _warm_start(session, task.get("warm_start"))
+        start = time.perf_counter()
+        result = session.solve(problem, warm_start=warm)
+        answer["solve_time"] = time.perf_counter() - start
+    except JumpoptError as exc:
+        return {**answer, "outcome": "error", "reason": str(exc)}
+    limits = limit_usage(result)
+    outcome, reason = classify(result, limits)
+    return {**answer, "outcome": outcome, "reason": reason, "limits": limits,
+            "row": result.flat_row(), "summary": result.summary(),
+            "trajectory_csv": result.trajectory.to_csv()}
+
+
+def worker_environment() -> dict[str, Any]:
+    """Where a worker runs and which jumpopt it imports (a check that spawn works)."""
+    import sys
+
+    import jumpopt
+
+    return {"pid": os.getpid(), "jumpopt": jumpopt.__file__, "modules": sorted(sys.modules)}
+
+
+# -- scheduling ---------------------------------------------------------------------------------
+@dataclass
+class _Chain:
+    """The tasks of one continuation chain, by position along the first axis."""
+
+    keys: dict[int, TaskKey]
+    pending: set[int]
+    running: set[int] = field(default_factory=set)
+    finished: set[int] = field(default_factory=set)
+    usable: set[int] = field(default_factory=set)
+    ready: set[int] = field(default_factory=set)      # pending, next to a finished position
+
+    def finish(self, position: int, usable: bool) -> None:
+        self.running.discard(position)
+        self.finished.add(position)
+        if usable:
+            self.usable.add(position)
+        self.ready.update(p for p in (position - 1, position + 1) if p in self.pending)
+
+    def take(self, position: int) -> TaskKey:
+        self.pending.discard(position)
+        self.ready.discard(position)
+        self.running.add(position)
+        return self.keys[position]
+
+    def seed(self) -> int:
+        """The pending position farthest from every finished or running one."""
+        occupied = sorted(self.finished | self.running)
+        return max(sorted(self.pending),
+                   key=lambda p: min(abs(p - o) for o in occupied) if occupied else -p)
+
+
+class ContinuationScheduler:
+    """Chooses the next task and its warm start (see the module docstring)."""
+
+    def __init__(self, sweep: Sweep, done: dict[TaskKey, PointRecord]):
+        self._where: dict[TaskKey, tuple[tuple[Any, ...], int]] = {}
+        self._chains: dict[tuple[Any, ...], _Chain] = {}
+        for key in sweep.tasks():
+            chain_key, position = sweep.chain(*key)
+            self._where[key] = (chain_key, position)
+            chain = self._chains.setdefault(chain_key, _Chain(keys={}, pending=set()))
+            chain.keys[position] = key
+            chain.pending.add(position)
+        for key in done:
+            chain_key, position = self._where[key]
+            self._chains[chain_key].pending.discard(position)
+        for key, record in done.items():
+            chain_key, position = self._where[key]
+            self._chains[chain_key].finish(position, record.outcome in USABLE)
+
+    def next_task(self) -> TaskKey | None:
+        """The task to start now, or None when nothing is pending."""
+        chains = [c for c in self._chains.values() if c.pending]
+        for chain in chains:
+            if chain.ready:
+                return chain.take(min(chain.ready))
+        for chain in chains:
+            if not chain.running and not chain.finished:
+                return chain.take(min(chain.pending))
+        return chains[0].take(chains[0].seed()) if chains else None
+
+    def warm_start(self, key: TaskKey) -> TaskKey | None:
+        """The nearest finished, successful task of ``key``'s chain (ties: the lower position)."""
+        chain_key, position = self._where[key]
+        chain = self._chains[chain_key]
+        if not chain.usable:
+            return None
+        nearest = min(sorted(chain.usable), key=lambda p: abs(p - position))
+        return chain.keys[nearest]
+
+    def finish(self, key: TaskKey, usable: bool) -> None:
+        chain_key, position = self._where[key]
+        self._chains[chain_key].finish(position, usable)
+
+    def retry(self, key: TaskKey) -> None:
+        """Put a running task back (its worker died before answering)."""
+        chain_key, position = self._where[key]
+        chain = self._chains[chain_key]
+        chain.running.discard(position)
+        chain.pending.add(position)
+        if {position - 1, position + 1} & chain.finished:
+            chain.ready.add(position)
+
+
+# -- executors ----------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class WorkerPool:
+    """A place to run tasks: ``submit(fn, arg)`` returns a concurrent future; ``capacity`` is the
+    number of tasks that run at once."""
+
+    submit: Callable[..., concurrent.futures.Future]
+    capacity: int
+
+
+@contextlib.contextmanager
+def process_pool(workers: int) -> Iterator[WorkerPool]:
+    """``workers`` spawned processes (they import jumpopt from this process's ``sys.path``)."""
+    with concurrent.futures.ProcessPoolExecutor(
+            max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        yield WorkerPool(submit=pool.submit, capacity=workers)
+
+
+@contextlib.contextmanager
+def serial_pool() -> Iterator[WorkerPool]:
+    """Run each task in this process when submitted (for debugging)."""
+
+    def submit(function: Callable[..., Any], *args: Any) -> concurrent.futures.Future:
+        future: concurrent.futures.Future = concurrent.futures.Future()
+        future.set_result(function(*args))
+        return future
+
+    yield WorkerPool(submit=submit, capacity=1)
+
+
+@contextlib.contextmanager
+def dask_pool(workers: int, scheduler: str | None) -> Iterator[WorkerPool]:
+    """A Dask cluster: the scheduler at ``scheduler`` (``tcp://host:port``), or a local cluster
+    of ``workers`` single-threaded worker processes."""
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise ProblemError("the dask executor needs Dask distributed: "
+                           "pip install 'jumpopt[distributed]'") from None
+    with contextlib.ExitStack() as stack:
+        if scheduler is None:
+            cluster = stack.enter_context(LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None))
+            client = stack.enter_context(Client(cluster))
+        else:
+            try:
+                client = stack.enter_context(Client(scheduler, timeout="10s"))
+            except (OSError, TimeoutError) as exc:
+                raise ProblemError(f"--scheduler {scheduler}: cannot reach the Dask scheduler "
+                                   f"({exc})") from None
+        capacity = max(1, sum(client.nthreads().values()))
+        executor = client.get_executor(pure=False)
+        yield WorkerPool(submit=executor.submit, capacity=capacity)
+
+
+@contextlib.contextmanager
+def worker_pool(executor: str, workers: int | None, scheduler: str | None) -> Iterator[WorkerPool]:
+    """The pool for ``executor`` (one of :data:`EXECUTORS`); ``workers`` defaults to the cores."""
+    if scheduler is not None and executor != "dask":
+        executor = "dask"
+    if executor not in EXECUTORS:
+        raise ProblemError(f"executor: unknown executor {executor!r}; valid ones are "
+                           f"{list(EXECUTORS)}")
+    if workers is not None and workers < 1:
+        raise ProblemError(f"workers: must be at least 1, got {workers}")
+    count = workers or os.cpu_count() or 1
+    if executor == "serial":
+        pool = serial_pool()
+    elif executor == "dask":
+        pool = dask_pool(count, scheduler)
+    else:
+        pool = process_pool(count)
+    with pool as ready:
+        yield ready
+
+
+# -- the loop -----------------------------------------------------------------------------------
+def _task(sweep: Sweep, store: SweepStore, key: TaskKey, warm: TaskKey | None) -> dict[str, Any]:
+    variant, point = key
+    return {"variant": variant, "point": point,
+            "problem": sweep.problems[key].to_data(),
+            "warm_start": store.result_texts(*warm) if warm is not None else None}
+
+
+def _record(sweep: Sweep, answer: dict[str, Any], warm: TaskKey | None) -> PointRecord:
+    return PointRecord(variant=answer["variant"], point=answer["point"],
+                       values=sweep.values(answer["point"]), outcome=answer["outcome"],
+                       reason=answer["reason"], warm_start=warm[1] if warm else None,
+                       solve_time=answer["solve_time"], limits=answer["limits"],
+                       row=answer["row"], worker=answer["worker"])
+
+
+def _crash(sweep: Sweep, key: TaskKey, warm: TaskKey | None, error: BaseException) -> PointRecord:
+    text = "".join(traceback.format_exception_only(type(error), error)).strip()
+    detail = "".join(traceback.format_exception(type(error), error, error.__traceback__))
+    return PointRecord(variant=key[0], point=key[1], values=sweep.values(key[1]), outcome="crash",
+                       reason=text, warm_start=warm[1] if warm else None,
+                       worker={"traceback": detail})
+
+
+def run_tasks(sweep: Sweep, store: SweepStore, *, workers: int | None = None,
+              executor: str = "process", scheduler: str | None = None, warm_start: bool = True,
+              progress: bool = False) -> None:
+    """Run every task of ``sweep`` that ``store`` does not hold yet, saving each as it finishes.
+
+    A worker process that dies takes its running tasks with it: they are retried once in a new
+    pool, then recorded as ``crash``.
+    """
+    from tqdm import tqdm
+
+    total = len(sweep.tasks())
+    if len(store.done) == total:
+        return
+    scheduler_ = ContinuationScheduler(sweep, store.done)
+    bar = tqdm(total=total, initial=len(store.done), desc=sweep.name, unit="point",
+               disable=not progress, dynamic_ncols=True, smoothing=0.1)
+    failures = sum(r.outcome not in USABLE for r in store.done.values())
+    deaths: dict[TaskKey, int] = {}
+    with bar:
+        while True:
+            try:
+                with worker_pool(executor, workers, scheduler) as pool:
+                    failures = _drive(sweep, store, scheduler_, pool, warm_start, bar, failures)
+                return
+            except _PoolDied as died:
+                for key in died.running:
+                    deaths[key] = deaths.get(key, 0) + 1
+                    if deaths[key] >= 2:
+                        store.save(_crash(sweep, key, None, RuntimeError(
+                            "the worker process died twice while solving this point")), None, None)
+                        scheduler_.finish(key, usable=False)
+                        failures += 1
+                        bar.update(1)
+                    else:
+                        scheduler_.retry(key)
+
+
+class _PoolDied(Exception):
+    """The process pool broke (a worker died); ``running`` were the tasks in flight."""
+
+    def __init__(self, running: list[TaskKey]):
+        super().__init__(f"{len(running)} task(s) lost with a worker process")
+        self.running = running
+
+
+def _drive(sweep: Sweep, store: SweepStore, scheduler: ContinuationScheduler, pool: WorkerPool,
+           warm_start: bool, bar: Any, failures: int) -> int:
+    """Keep ``pool`` busy until every task is saved; returns the running count of failures."""
+    running: dict[concurrent.futures.Future, tuple[TaskKey, TaskKey | None]] = {}
+    while True:
+        while len(running) < pool.capacity:
+            key = scheduler.next_task()
+            if key is None:
+                break
+            warm = scheduler.warm_start(key) if warm_start else None
+            running[pool.submit(solve_point, _task(sweep, store, key, warm))] = (key, warm)
+        if not running:
+            return failures
+        finished, _ = concurrent.futures.wait(running, return_when=concurrent.futures.FIRST_COMPLETED)
+        for future in finished:
+            key, warm = running.pop(future)
+            try:
+                answer = future.result()
+                record = _record(sweep, answer, warm)
+            except BrokenProcessPool:
+                raise _PoolDied([key, *(k for k, _ in running.values())]) from None
+            except Exception as error:       # noqa: BLE001 -- a bug or a solver crash in a worker:
+                record, answer = _crash(sweep, key, warm, error), {}   # recorded, retried later
+            store.save(record, answer.get("summary"), answer.get("trajectory_csv"))
+            scheduler.finish(key, record.outcome in USABLE)
+            failures += record.outcome not in USABLE
+            bar.update(1)
+            bar.set_postfix(failed=failures, refresh=False)

@@ -1,0 +1,299 @@
+"""The output folder of a sweep: one record per point as it finishes, resumable, and its table.
+
+Layout of ``DIR``::
+
+    sweep.json                          the sweep (axes, variants, base problem) and its digest
+    points/<variant>/<index>/           one folder per point and variant:
+        trajectory.csv, summary.json    the PlanResult (absent when the planner raised an error)
+        point.json                      the sweep's record: outcome, reason, warm start, time, row
+    sweep.csv                           one row per point and variant (see SweepResult.rows)
+    figures/*.png, report.md            written by jumpopt.sweep_report
+
+``point.json`` is written last and atomically, so a point is done exactly when it exists. On a
+restart :meth:`SweepStore.open` checks that ``DIR`` holds the same sweep (same digest), removes the
+partial folders of points that were in flight, and reports the done ones, which are skipped.
+Points whose worker crashed (outcome ``crash``) are not done: they run again on a restart.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import shutil
+from collections import Counter
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from . import __version__
+from .errors import ProblemError, ResultError
+from .fileio import write_json, write_text
+from .result import SUMMARY_FILE, TRAJECTORY_FILE, PlanResult
+from .sweep import Sweep
+
+MANIFEST_FILE = "sweep.json"
+RECORD_FILE = "point.json"
+TABLE_FILE = "sweep.csv"
+#: Outcomes of a point. ``ok``: planned within the robot's joint limits; ``over_limits``: planned,
+#: but the plan exceeds a torque, speed or position limit (the heuristic does not enforce them);
+#: ``failed``: the planner returned ``success=False`` (infeasible, solver failure); ``error``: the
+#: planner rejected the problem (a ProblemError, e.g. an unreachable posture); ``crash``: anything
+#: else went wrong in the worker (recorded with its traceback, retried on a restart).
+OUTCOMES = ("ok", "over_limits", "failed", "error", "crash")
+#: Outcomes whose result may seed a neighbour's solve (warm start).
+USABLE = ("ok", "over_limits")
+
+
+@dataclass(frozen=True)
+class PointRecord:
+    """What the sweep knows about one (variant, point) task.
+
+    ``values``: the swept values by field path (SI, angles in rad); ``warm_start``: the index of
+    the point whose result seeded this solve (None: cold start); ``solve_time`` [s]: wall time of
+    the planner's ``solve`` in the worker; ``limits``: the largest fraction of the robot's torque
+    and speed limits the plan uses (``torque_ratio``, ``velocity_ratio``, > 1 means over the limit)
+    and how far it leaves the position limits (``position_excess`` [rad]); ``row``: the result's
+    :meth:`~jumpopt.result.PlanResult.flat_row` (empty without a result); ``worker``: host and pid.
+    """
+
+    variant: str
+    point: int
+    values: dict[str, Any]
+    outcome: str
+    reason: str = ""
+    warm_start: int | None = None
+    solve_time: float | None = None
+    limits: dict[str, float | None] = field(default_factory=dict)
+    row: dict[str, Any] = field(default_factory=dict)
+    worker: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def feasible(self) -> bool:
+        """Planned successfully and within every joint limit of the robot."""
+        return self.outcome == "ok"
+
+    def table_row(self) -> dict[str, Any]:
+        """One row of ``sweep.csv``: identity, swept values, outcome, limits, then the flat result."""
+        return {"variant": self.variant, "point": self.point, **self.values,
+                "outcome": self.outcome, "feasible": self.feasible, "reason": self.reason,
+                "warm_start": self.warm_start, "solve_time": self.solve_time,
+                **{f"limits.{k}": v for k, v in self.limits.items()}, **self.row}
+
+    def to_data(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_data(cls, data: dict[str, Any], source: str) -> PointRecord:
+        try:
+            record = cls(**data)
+        except TypeError as exc:
+            raise ResultError(f"{source}: malformed point record ({exc})") from None
+        if record.outcome not in OUTCOMES:
+            raise ResultError(f"{source}: unknown outcome {record.outcome!r}")
+        return record
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """All records of a sweep, with a table view; ``folder`` holds the result folders."""
+
+    sweep: Sweep
+    folder: Path
+    records: dict[tuple[str, int], PointRecord]
+
+    def rows(self) -> list[dict[str, Any]]:
+        """One flat row per task, in the sweep's task order (missing tasks left out)."""
+        return [self.records[key].table_row() for key in self.sweep.tasks() if key in self.records]
+
+    def to_csv(self) -> str:
+        """The table as CSV: the union of the rows' columns, floats at full precision."""
+        rows = self.rows()
+        columns: dict[str, None] = {}
+        for row in rows:
+            columns.update(dict.fromkeys(row))
+        buffer = io.StringIO()
+        writer = csv.writer(buffer, lineterminator="\n")
+        writer.writerow(columns)
+        for row in rows:
+            writer.writerow([_cell(row.get(name)) for name in columns])
+        return buffer.getvalue()
+
+    def counts(self) -> Counter[str]:
+        """Number of tasks per outcome."""
+        return Counter(record.outcome for record in self.records.values())
+
+    @property
+    def complete(self) -> bool:
+        """Every task has a record that is not a crash."""
+        return all(key in self.records and self.records[key].outcome != "crash"
+                   for key in self.sweep.tasks())
+
+    def plan_result(self, variant: str, point: int) -> PlanResult:
+        """The :class:`PlanResult` of one task, read from its folder."""
+        return PlanResult.read(point_folder(self.folder, self.sweep, variant, point))
+
+    def series(self, variant: str, column: str) -> dict[tuple[Any, ...], list[tuple[Any, Any]]]:
+        """Values of ``column`` along the first axis for ``variant``, one list of
+        (first-axis value, value) per combination of the other axes' values, in axis order
+        (one list for ``zip``, whose axes move together).
+
+        The value is None where the task is missing or not usable (failed, error, crash): a
+        failed solve's last iterate is never reported as a result.
+        """
+        out: dict[tuple[Any, ...], list[tuple[Any, Any]]] = {}
+        for index in range(self.sweep.point_count):
+            values = list(self.sweep.values(index).values())
+            record = self.records.get((variant, index))
+            value = (record.table_row().get(column)
+                     if record is not None and record.outcome in USABLE else None)
+            others = () if self.sweep.combine == "zip" else tuple(values[1:])
+            out.setdefault(others, []).append((values[0], value))
+        return out
+
+    def variation(self, variant: str, column: str) -> dict[tuple[Any, ...], float]:
+        """(max − min)/min of |column| along the first axis, in % (the paper's torque-variation
+        measure), per combination of the other axes; NaN where a point is missing or failed."""
+        out = {}
+        for others, pairs in self.series(variant, column).items():
+            magnitudes = [abs(v) if isinstance(v, int | float) else math.nan for _, v in pairs]
+            if any(map(math.isnan, magnitudes)):
+                out[others] = math.nan
+            else:
+                out[others] = 100.0 * (max(magnitudes) - min(magnitudes)) / min(magnitudes)
+        return out
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else ""
+    return str(value)
+
+
+def point_folder(folder: Path, sweep: Sweep, variant: str, point: int) -> Path:
+    """``folder/points/<variant>/<index>``, the index zero-padded to the sweep's size."""
+    width = max(4, len(str(sweep.point_count - 1)))
+    return folder / "points" / variant / f"{point:0{width}d}"
+
+
+@dataclass
+class SweepStore:
+    """Reads and writes one sweep's output folder (see the module docstring)."""
+
+    folder: Path
+    sweep: Sweep
+    done: dict[tuple[str, int], PointRecord]
+
+    @classmethod
+    def open(cls, folder: str | Path, sweep: Sweep) -> SweepStore:
+        """Open ``folder`` for ``sweep``: create it, or resume the same sweep in it.
+
+        Raises :class:`ProblemError` when the folder holds something else (another sweep, or
+        files that are not a sweep's).
+        """
+        folder = Path(folder)
+        manifest = folder / MANIFEST_FILE
+        if manifest.is_file():
+            try:
+                stored = json.loads(manifest.read_text(encoding="utf-8"))
+            except (json.JSONDecodeError, UnicodeDecodeError):
+                raise ProblemError(f"{manifest}: not valid JSON; remove the folder or choose "
+                                   "another --out") from None
+            if stored.get("digest") != sweep.digest():
+                raise ProblemError(
+                    f"{folder}: holds the results of a different sweep ({stored.get('name')!r}, "
+                    f"digest {stored.get('digest')}, this one {sweep.digest()}): choose another "
+                    "--out folder or remove it")
+        elif folder.exists() and any(folder.iterdir()):
+            raise ProblemError(f"{folder}: exists and is not a sweep folder (no {MANIFEST_FILE}); "
+                               "choose another --out folder")
+        else:
+            write_json(manifest, {**sweep.describe(), "jumpopt_version": __version__})
+        store = cls(folder=folder, sweep=sweep, done={})
+        store.done = store._scan(tidy=True)
+        return store
+
+    def _scan(self, tidy: bool) -> dict[tuple[str, int], PointRecord]:
+        """The done records; with ``tidy``, removes the partial folders of points that were in
+        flight when the sweep stopped (or crashed), so that they run again."""
+        done = {}
+        for variant, point in self.sweep.tasks():
+            where = point_folder(self.folder, self.sweep, variant, point)
+            if not where.is_dir():
+                continue
+            record_path = where / RECORD_FILE
+            if record_path.is_file():
+                try:
+                    record = PointRecord.from_data(json.loads(record_path.read_text("utf-8")),
+                                                   str(record_path))
+                except (json.JSONDecodeError, UnicodeDecodeError, ResultError):
+                    record = None
+                if record is not None and record.outcome != "crash":
+                    done[(variant, point)] = record
+                    continue
+            if tidy:
+                shutil.rmtree(where)
+        if tidy:
+            for stale in self.folder.glob(f".{TABLE_FILE}.*"):
+                stale.unlink()
+        return done
+
+    def folder_of(self, variant: str, point: int) -> Path:
+        return point_folder(self.folder, self.sweep, variant, point)
+
+    def save(self, record: PointRecord, summary: dict[str, Any] | None,
+             trajectory_csv: str | None) -> None:
+        """Write one finished task: its result files (if any), then its record (last)."""
+        where = self.folder_of(record.variant, record.point)
+        where.mkdir(parents=True, exist_ok=True)
+        if summary is not None and trajectory_csv is not None:
+            write_text(where / TRAJECTORY_FILE, trajectory_csv)
+            write_json(where / SUMMARY_FILE, summary)
+        write_json(where / RECORD_FILE, record.to_data())
+        if record.outcome != "crash":
+            self.done[(record.variant, record.point)] = record
+
+    def result_texts(self, variant: str, point: int) -> dict[str, str]:
+        """The raw texts of a done task's ``summary.json`` and ``trajectory.csv`` (to send a
+        warm start to a worker as plain data)."""
+        where = self.folder_of(variant, point)
+        return {"summary": (where / SUMMARY_FILE).read_text(encoding="utf-8"),
+                "trajectory": (where / TRAJECTORY_FILE).read_text(encoding="utf-8"),
+                "folder": str(where)}
+
+    def result(self) -> SweepResult:
+        """The sweep's records so far (done tasks and crashes) as a :class:`SweepResult`."""
+        records = dict(self.done)
+        for key in self.sweep.tasks():
+            record_path = self.folder_of(*key) / RECORD_FILE
+            if key not in records and record_path.is_file():
+                records[key] = PointRecord.from_data(json.loads(record_path.read_text("utf-8")),
+                                                     str(record_path))
+        return SweepResult(sweep=self.sweep, folder=self.folder, records=records)
+
+    def write_table(self, result: SweepResult) -> Path:
+        """Write ``sweep.csv`` (atomically); return its path."""
+        path = self.folder / TABLE_FILE
+        write_text(path, result.to_csv())
+        return path
+
+
+def read_sweep(folder: str | Path, sweep: Sweep) -> SweepResult:
+    """The records of ``sweep`` saved in ``folder`` (e.g. to redraw figures without running)."""
+    folder = Path(folder)
+    manifest = folder / MANIFEST_FILE
+    if not manifest.is_file():
+        raise ResultError(f"{folder}: not a sweep folder (no {MANIFEST_FILE})")
+    try:
+        digest = json.loads(manifest.read_text(encoding="utf-8")).get("digest")
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        raise ResultError(f"{manifest}: not valid JSON") from None
+    if digest != sweep.digest():
+        raise ResultError(f"{folder}: holds a different sweep (digest {digest}, expected "
+                          f"{sweep.digest()})")
+    store = SweepStore(folder=folder, sweep=sweep, done={})
+    store.done = store._scan(tidy=False)
+    return store.result()

@@ -1,0 +1,360 @@
+"""Sweeps: expansion and validation, worker processes (spawn), resumption, failures, Dask, figures."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import yaml
+
+from conftest import PROBLEMS, REPO
+from jumpopt.cli import main
+from jumpopt.errors import ProblemError
+from jumpopt.result import PlanResult
+from jumpopt.sweep import is_angle_field, load_sweep, run_sweep, sweep_from_data
+from jumpopt.sweep_runner import ContinuationScheduler, worker_environment, worker_pool
+from jumpopt.sweep_store import RECORD_FILE, PointRecord
+
+ROBOT = str(PROBLEMS / "robots" / "miyadaira2018.yaml")
+HEURISTICS = ["heuristic", "heuristic_adjusted"]
+#: Columns that depend on scheduling or on the machine, not on the problem.
+RUN_COLUMNS = {"warm_start", "solve_time"}
+
+
+def sweep_data(axes, variants=None, **fields):
+    base = {"name": "t", "robot": ROBOT, "takeoff_velocity": 0.5}
+    data = {"name": "t", "base": base, "axes": axes, **fields}
+    if variants is not None:
+        data["variants"] = variants
+    return data
+
+
+def write_sweep(tmp_path, data, name="sweep.yaml"):
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def table(folder):
+    return list(csv.DictReader(io.StringIO((folder / "sweep.csv").read_text())))
+
+
+def comparable(rows):
+    return [{k: v for k, v in row.items() if k not in RUN_COLUMNS} for row in rows]
+
+
+# -- the sweep file ----------------------------------------------------------------------------
+def test_paper_tilt_file_expands_to_41_tilts_and_three_variants():
+    sweep = load_sweep(PROBLEMS / "sweeps" / "paper_tilt.yaml")
+    assert sweep.point_count == 41 and [v.name for v in sweep.variants] == [
+        "heuristic", "heuristic_adjusted", "optimized"]
+    assert np.allclose(sweep.axes[0].values, np.linspace(-math.pi / 18, math.pi / 18, 41),
+                       rtol=0, atol=1e-15)
+    assert sweep.axes[0].angle
+    adjusted = sweep.problems[("heuristic_adjusted", 40)]
+    assert adjusted.adjust_com_y and adjusted.tilt == pytest.approx(math.pi / 18, abs=1e-15)
+    assert sweep.problems[("optimized", 0)].method == "collocation"
+    assert len(sweep.tasks()) == 123
+
+
+def test_tilt_speed_file_is_a_full_grid():
+    sweep = load_sweep(PROBLEMS / "sweeps" / "tilt_speed.yaml")
+    assert sweep.point_count == 21 * 10
+    speeds = sorted({p.takeoff_velocity for (v, _), p in sweep.problems.items() if v == "heuristic"})
+    assert speeds == pytest.approx(np.linspace(0.3, 1.2, 10).tolist())
+    assert sweep.values(11) == {"tilt": pytest.approx(-math.pi / 18 + math.pi / 180),
+                                "takeoff_velocity": pytest.approx(0.4)}
+
+
+def test_ranges_by_step_angles_in_degrees_and_zip():
+    sweep = sweep_from_data(sweep_data(
+        [{"field": "tilt", "values": {"start": "-10 deg", "stop": "10 deg", "step": "5 deg"}},
+         {"field": "takeoff_velocity", "values": [0.4, 0.5, 0.6, 0.7, 0.8]}],
+        variants=["heuristic"], combine="zip"), "zip.yaml")
+    assert sweep.point_count == 5
+    assert list(sweep.axes[0].values) == pytest.approx(np.radians([-10, -5, 0, 5, 10]).tolist())
+    assert [sweep.problems[("heuristic", k)].takeoff_velocity for k in range(5)] == [
+        0.4, 0.5, 0.6, 0.7, 0.8]
+    assert sweep.chain("heuristic", 3) == (("heuristic",), 3)
+
+
+def test_angle_fields_are_found_through_the_schema():
+    assert is_angle_field("tilt") and is_angle_field("final_hip_angle")
+    assert is_angle_field("robot.links[2].limits.position[1]")
+    assert not is_angle_field("takeoff_velocity")
+    assert not is_angle_field("robot.links[0].limits.torque")
+    assert not is_angle_field("collocation.knots")
+
+
+def test_a_list_axis_over_a_nested_field_and_an_inline_variant():
+    sweep = sweep_from_data(sweep_data(
+        [{"field": "robot.links[1].limits.torque", "values": [1.0, 2.0]}],
+        variants=[{"name": "paper", "overrides": {"evaluation.mode": "paper"}}]), "nested.yaml")
+    assert [sweep.problems[("paper", k)].robot.links[1].limits.torque for k in (0, 1)] == [1.0, 2.0]
+    assert sweep.problems[("paper", 0)].evaluation.mode == "paper"
+
+
+@pytest.mark.parametrize("changes, message", [
+    ({"axes": [{"field": "tlit", "values": [0.0]}]},
+     r"sweep\.yaml: axes\[0\]\.field: unknown field path 'tlit': no field 'tlit'"),
+    ({"axes": [{"field": "robot.links[5].mass", "values": [0.1]}]},
+     r"axes\[0\]\.field: unknown field path 'robot\.links\[5\]\.mass': no item \[5\]"),
+    ({"axes": [{"field": "tilt", "values": []}]},
+     r"sweep\.yaml: axes\[0\]\.values: the axis 'tilt' is empty"),
+    ({"axes": [{"field": "tilt", "values": {"start": 0, "stop": 0.1, "num": 0}}]},
+     r"axes\[0\]\.values\.num: the axis is empty: num must be at least 1"),
+    ({"axes": [{"field": "tilt", "values": {"start": 0.1, "stop": 0, "step": 0.05}}]},
+     r"axes\[0\]\.values\.step: the axis is empty: step 0\.05 does not lead"),
+    ({"axes": [{"field": "takeoff_velocity", "values": [0.5, -1.0]}]},
+     r"axes\[0\]\.values\[1\] = -1\.0: takeoff_velocity: must be > 0"),
+    ({"axes": [{"field": "tilt", "values": ["5 deg", "100 deg"]}]},
+     r"axes\[0\]\.values\[1\] = '100 deg': tilt: .* is not a tilt a foot can stand on"),
+    ({"axes": [{"field": "takeoff_velocity", "values": {"start": "pi/18", "stop": 1, "num": 3}}]},
+     r"axes\[0\]\.values\.start: must be a finite number \(this field is not an angle"),
+    ({"axes": [{"field": "tilt", "values": {"start": 0, "stop": 1}}]},
+     r"axes\[0\]\.values: a range needs the keys start, stop and num"),
+    ({"axes": [{"field": "tilt", "values": 0.1}]}, r"axes\[0\]\.values: must be a list of values or a range"),
+    ({"axes": []}, r"sweep\.yaml: axes: List should have at least 1 item"),
+    ({"axes": [{"field": "tilt", "values": [0.0]}, {"field": "tilt", "values": [0.1]}]},
+     r"axes\[1\]\.field: 'tilt' is already swept"),
+    ({"axes": [{"field": "adjust_com_y", "values": [True]}], "variants": None},
+     r"axes\[0\]\.field: 'adjust_com_y' is set by variant 'heuristic'"),
+    ({"combine": "zip", "axes": [{"field": "tilt", "values": [0.0, 0.1]},
+                                 {"field": "com_y", "values": [-0.05]}]},
+     r"combine: zip needs axes of equal length, got tilt: 2, com_y: 1"),
+    ({"axes": [{"field": "tilt", "values": [0.0, "10 deg"]},
+               {"field": "com_y", "values": [-0.05, -0.133]}]},
+     r"point 3 \(tilt = '10 deg', com_y = -0\.133\): com_y = -0\.133 m lies outside the foot"),
+    ({"variants": ["heuristics"]}, r"variants\[0\]: unknown variant 'heuristics'"),
+    ({"variants": ["heuristic", {"name": "heuristic", "overrides": {}}]},
+     r"variants: names must be unique"),
+    ({"variants": [{"name": "a/b", "overrides": {}}]}, r"variants\[0\]\.name: 'a/b' must use only"),
+    ({"variants": [{"name": "x", "overrides": {"com_y": 0.02}}]},
+     r"point 0 \(tilt = 0\.0\): variant 'x': com_y = 0\.02 m lies outside the foot"),
+    ({"axis": []}, r"sweep\.yaml: axis: unknown key"),
+    ({"base": 3}, r"sweep\.yaml: base: must be the path of a problem file .* or a problem mapping"),
+    ({"base": {"robot": ROBOT, "takeoff_velocity": 0.5, "tilt": "x"}},
+     r"sweep\.yaml: base: tilt: angle 'x' is not understood"),
+    ({"base": "missing.yaml"}, r"sweep\.yaml: base: .*missing\.yaml: problem file not found"),
+])
+def test_bad_sweep_files_exit_2_with_one_message_before_any_work(tmp_path, capsys, changes,
+                                                                 message):
+    data = sweep_data([{"field": "tilt", "values": [0.0]}], variants=["heuristic"])
+    data.update(changes)
+    if data.get("variants") is None:
+        data.pop("variants", None)
+    out = tmp_path / "out"
+    code = main(["sweep", str(write_sweep(tmp_path, data)), "--out", str(out), "--quiet"])
+    _, err = capsys.readouterr()
+    assert code == 2
+    assert err.startswith("jumpopt: error: ") and err.count("\n") == 1, err
+    assert __import__("re").search(message, err), err
+    assert not out.exists()
+
+
+def test_a_folder_holding_another_sweep_is_refused(tmp_path):
+    first = sweep_from_data(sweep_data([{"field": "tilt", "values": [0.0]}], variants=["heuristic"]),
+                            "a.yaml")
+    run_sweep(first, tmp_path / "out", executor="serial", figures=False)
+    other = sweep_from_data(sweep_data([{"field": "tilt", "values": [0.1]}], variants=["heuristic"]),
+                            "b.yaml")
+    with pytest.raises(ProblemError, match=r"out: holds the results of a different sweep"):
+        run_sweep(other, tmp_path / "out", executor="serial")
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "notes.txt").write_text("mine")
+    with pytest.raises(ProblemError, match=r"other: exists and is not a sweep folder"):
+        run_sweep(other, tmp_path / "other", executor="serial")
+
+
+# -- continuation ------------------------------------------------------------------------------
+def chain_sweep(count=7, axes=None):
+    axes = axes or [{"field": "tilt", "values": {"start": -0.1, "stop": 0.1, "num": count}}]
+    return sweep_from_data(sweep_data(axes, variants=["heuristic"]), "chain.yaml")
+
+
+def test_one_worker_walks_the_chain_warm_starting_from_the_previous_point():
+    sweep = chain_sweep()
+    scheduler = ContinuationScheduler(sweep, {})
+    order, warm = [], []
+    while (key := scheduler.next_task()) is not None:
+        order.append(key[1])
+        warm.append(scheduler.warm_start(key))
+        scheduler.finish(key, usable=True)
+    assert order == list(range(7))
+    assert warm == [None] + [("heuristic", k) for k in range(6)]
+
+
+def test_two_workers_extend_one_chain_from_both_ends():
+    sweep = chain_sweep()
+    scheduler = ContinuationScheduler(sweep, {})
+    first, second = scheduler.next_task(), scheduler.next_task()
+    assert (first[1], second[1]) == (0, 6)
+    assert scheduler.warm_start(first) is None and scheduler.warm_start(second) is None
+    scheduler.finish(second, usable=True)
+    third = scheduler.next_task()
+    assert third[1] == 5 and scheduler.warm_start(third) == ("heuristic", 6)
+    scheduler.finish(first, usable=False)            # a failed point seeds nobody
+    fourth = scheduler.next_task()
+    assert fourth[1] == 1 and scheduler.warm_start(fourth) == ("heuristic", 6)
+
+
+def test_chains_run_along_the_first_axis_and_resume_from_done_points():
+    sweep = chain_sweep(axes=[{"field": "tilt", "values": [-0.1, 0.0, 0.1]},
+                              {"field": "takeoff_velocity", "values": [0.4, 0.6]}])
+    assert [sweep.chain("heuristic", k) for k in range(6)] == [
+        (("heuristic", 0), 0), (("heuristic", 1), 0), (("heuristic", 0), 1),
+        (("heuristic", 1), 1), (("heuristic", 0), 2), (("heuristic", 1), 2)]
+    done = {("heuristic", 2): PointRecord("heuristic", 2, sweep.values(2), "ok")}
+    scheduler = ContinuationScheduler(sweep, done)
+    key = scheduler.next_task()
+    assert key in (("heuristic", 0), ("heuristic", 4))
+    assert scheduler.warm_start(key) == ("heuristic", 2)
+
+
+# -- running -----------------------------------------------------------------------------------
+def test_spawned_workers_import_this_jumpopt():
+    with worker_pool("process", 2, None) as pool:
+        environments = [pool.submit(worker_environment).result() for _ in range(2)]
+    for environment in environments:
+        assert environment["pid"] != os.getpid()
+        assert "pytest" not in environment["modules"]          # spawned, not forked from pytest
+        assert environment["jumpopt"] == str(REPO / "jumpopt" / "__init__.py")
+
+
+def test_five_points_equal_five_separate_solve_commands(tmp_path, capsys):
+    data = sweep_data([{"field": "tilt", "values": {"start": "-pi/18", "stop": "pi/18", "num": 5}}],
+                      variants=["heuristic_adjusted"])
+    code = main(["sweep", str(write_sweep(tmp_path, data)), "--out", str(tmp_path / "sweep"),
+                 "--workers", "2", "--quiet"])
+    assert code == 0
+    sweep = load_sweep(tmp_path / "sweep.yaml")
+    rows = table(tmp_path / "sweep")
+    assert [row["outcome"] for row in rows] == ["ok"] * 5
+    for index, tilt in enumerate(np.linspace(-math.pi / 18, math.pi / 18, 5)):
+        problem = {**data["base"], "tilt": float(tilt), "method": "heuristic", "adjust_com_y": True}
+        path = tmp_path / f"p{index}.yaml"
+        path.write_text(yaml.safe_dump(problem))
+        assert main(["solve", str(path), "--out", str(tmp_path / f"solo{index}")]) == 0
+        solo = PlanResult.read(tmp_path / f"solo{index}")
+        swept = PlanResult.read(tmp_path / "sweep" / "points" / "heuristic_adjusted" / f"{index:04d}")
+        assert swept.summary() == solo.summary()
+        for name, column in solo.trajectory.columns().items():
+            assert np.array_equal(swept.trajectory.columns()[name], column), name
+        assert float(rows[index]["peak_torque.ankle"]) == solo.metrics.peak_torque.ankle
+        assert rows[index]["problem_hash"] == solo.problem.digest()
+        assert sweep.problems[("heuristic_adjusted", index)] == solo.problem
+    capsys.readouterr()
+
+
+def test_a_failing_point_is_recorded_and_the_rest_succeed(tmp_path):
+    sweep = sweep_from_data(sweep_data(
+        [{"field": "tilt", "values": [-0.1, 0.0, 0.1, 0.0]},
+         {"field": "takeoff_velocity_y", "values": [0.0, 0.05, 0.0, 0.0]},
+         {"field": "takeoff_velocity", "values": [0.5, 0.5, 0.5, 1.1]}],
+        variants=HEURISTICS, combine="zip"), "failing.yaml")
+    result = run_sweep(sweep, tmp_path / "out", workers=2)
+    outcomes = {key: record.outcome for key, record in result.records.items()}
+    assert outcomes == {(v, k): o for v in HEURISTICS
+                        for k, o in enumerate(["ok", "error", "ok", "over_limits"])}
+    error = result.records[("heuristic", 1)]
+    assert "takeoff_velocity_y: the heuristic holds y_CoM fixed" in error.reason
+    assert "got 0.05" in error.reason and not error.row
+    fast = result.records[("heuristic", 3)]
+    assert "knee torque" in fast.reason and "exceeds its limit 2.5 N·m" in fast.reason
+    assert fast.limits["torque_ratio"] == pytest.approx(
+        float(np.max(np.abs(result.plan_result("heuristic", 3).trajectory.tau) / 2.5)))
+    assert fast.limits["torque_ratio"] > 1.0 > result.records[("heuristic", 0)].limits["torque_ratio"]
+    rows = {(r["variant"], int(r["point"])): r for r in table(tmp_path / "out")}
+    assert rows[("heuristic", 1)]["outcome"] == "error" and rows[("heuristic", 1)]["reason"]
+    assert rows[("heuristic", 3)]["feasible"] == "False" and rows[("heuristic", 0)]["feasible"] == "True"
+    assert not (tmp_path / "out" / "points" / "heuristic" / "0001" / "summary.json").exists()
+    assert result.counts() == {"ok": 4, "error": 2, "over_limits": 2} and result.complete
+
+
+def test_a_killed_sweep_resumes_with_one_result_per_point(tmp_path):
+    data = sweep_data([{"field": "tilt", "values": {"start": -0.15, "stop": 0.15, "num": 40}}],
+                      variants=["heuristic"])
+    data["base"]["evaluation"] = {"mode": "exact", "samples": 3001}     # slow each point down
+    path, out = write_sweep(tmp_path, data), tmp_path / "out"
+    command = [sys.executable, "-m", "jumpopt", "sweep", str(path), "--out", str(out),
+               "--workers", "1", "--quiet"]
+    process = subprocess.Popen(command, cwd=REPO, start_new_session=True,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    records = out / "points" / "heuristic"
+    deadline = time.monotonic() + 60
+    while len(list(records.glob(f"*/{RECORD_FILE}"))) < 5 and time.monotonic() < deadline:
+        assert process.poll() is None, process.stderr.read().decode()
+        time.sleep(0.005)
+    os.killpg(process.pid, signal.SIGKILL)
+    process.wait()
+    before = {p.parent.name: p.read_text() for p in records.glob(f"*/{RECORD_FILE}")}
+    assert 5 <= len(before) < 40, "the sweep was not interrupted"
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "2", "--quiet"]) == 0
+    after = sorted(records.iterdir())
+    assert [p.name for p in after] == [f"{k:04d}" for k in range(40)]
+    for folder in after:
+        assert sorted(p.name for p in folder.iterdir()) == [RECORD_FILE, "summary.json",
+                                                            "trajectory.csv"], folder
+        if folder.name in before:        # done before the kill: kept, not solved again
+            assert (folder / RECORD_FILE).read_text() == before[folder.name]
+    rows = table(out)
+    assert sorted(int(r["point"]) for r in rows) == list(range(40))
+    assert {r["outcome"] for r in rows} == {"ok"}
+    assert not list(out.rglob(".*")), "temporary files left behind"
+
+
+@pytest.fixture(scope="module")
+def local_run(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("local")
+    sweep = sweep_from_data(sweep_data(
+        [{"field": "tilt", "values": {"start": "-pi/18", "stop": "pi/18", "num": 4}},
+         {"field": "takeoff_velocity", "values": [0.5, 1.1]}], variants=HEURISTICS), "grid.yaml")
+    return sweep, run_sweep(sweep, folder / "out", workers=2), folder / "out"
+
+
+def test_dask_cluster_run_equals_the_process_pool_run(tmp_path, local_run):
+    distributed = pytest.importorskip("distributed")
+    sweep, _, local = local_run
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        result = run_sweep(sweep, tmp_path / "dask", scheduler=cluster.scheduler_address,
+                           figures=False)
+    hosts = {record.worker["pid"] for record in result.records.values()}
+    assert os.getpid() not in hosts
+    assert comparable(table(tmp_path / "dask")) == comparable(table(local))
+    for key in sweep.tasks():
+        dask_result = result.plan_result(*key)
+        for name, column in PlanResult.read(
+                local / "points" / key[0] / f"{key[1]:04d}").trajectory.columns().items():
+            assert np.array_equal(dask_result.trajectory.columns()[name], column), name
+
+
+def test_table_report_and_figures(local_run):
+    sweep, result, out = local_run
+    rows = table(out)
+    assert len(rows) == 2 * 8 and list(rows[0])[:4] == ["variant", "point", "tilt",
+                                                        "takeoff_velocity"]
+    assert {"outcome", "feasible", "solve_time", "limits.torque_ratio", "peak_torque.ankle",
+            "landing.ankle_y", "zmp_margin", "momentum_takeoff", "problem_hash"} <= set(rows[0])
+    for variant in HEURISTICS:
+        ankle = [abs(float(r["peak_torque.ankle"])) for r in rows
+                 if r["variant"] == variant and float(r["takeoff_velocity"]) == 0.5]
+        expected = 100 * (max(ankle) - min(ankle)) / min(ankle)
+        assert result.variation(variant, "peak_torque.ankle")[(0.5,)] == pytest.approx(expected)
+    assert result.variation("heuristic", "peak_torque.ankle")[(0.5,)] > 30   # the paper: 35.82 %
+    assert result.variation("heuristic_adjusted", "peak_torque.ankle")[(0.5,)] < 3   # 2.59 %
+    report = (out / "report.md").read_text()
+    assert "| heuristic | 4 | 4 | 0 | 0 | 0 |" in report
+    assert sorted(p.name for p in (out / "figures").iterdir()) == [
+        "feasibility.png", "margin_momentum.png", "peak_torque.png"]
+    manifest = json.loads((out / "sweep.json").read_text())
+    assert manifest["digest"] == sweep.digest() and manifest["points"] == 8
