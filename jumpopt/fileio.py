@@ -45,9 +45,14 @@ def write_text(target: str | Path, text: str) -> None:
         temporary.write_text(text, encoding="utf-8")
 
 
+def json_text(data: Any) -> str:
+    """``data`` as the indented JSON text that :func:`write_json` writes (NaN as null)."""
+    return json.dumps(_jsonable(data), indent=2, allow_nan=False) + "\n"
+
+
 def write_json(target: str | Path, data: Any) -> None:
     """Write ``data`` as indented JSON to ``target`` atomically (NaN is written as null)."""
-    write_text(target, json.dumps(_jsonable(data), indent=2, allow_nan=False) + "\n")
+    write_text(target, json_text(data))
 
 
 def _jsonable(value: Any) -> Any:

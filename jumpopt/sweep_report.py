@@ -80,6 +80,11 @@ def _plot_lines(result: SweepResult, axes: Any, column: str, scale: float = 1.0)
                       label=name if g in (0, len(curves) - 1) else None)
 
 
+def _legend(axes: Any) -> None:
+    if axes.get_legend_handles_labels()[0]:
+        axes.legend(fontsize=7)
+
+
 def figure_peak_torque(result: SweepResult) -> Any:
     """Signed peak torque [N·m] of each joint against the first axis."""
     from matplotlib.figure import Figure
@@ -92,7 +97,7 @@ def figure_peak_torque(result: SweepResult) -> Any:
         panel.set_ylabel("τ [N·m]")
         _set_first_axis(result, panel)
         panel.grid(alpha=0.3)
-    panels[-1].legend(fontsize=7)
+    _legend(panels[-1])
     figure.suptitle(f"{result.sweep.name}: peak joint torque")
     return figure
 
@@ -118,7 +123,7 @@ def figure_margin_momentum(result: SweepResult) -> Any:
     for panel in (margin, paper, momentum):
         _set_first_axis(result, panel)
         panel.grid(alpha=0.3)
-    momentum.legend(fontsize=7)
+    _legend(momentum)
     figure.suptitle(f"{result.sweep.name}: balance and take-off momentum")
     return figure
 

@@ -3,8 +3,9 @@
 Only plain data crosses a process boundary. A task sent to a worker is a dict: the variant name,
 the point index, the problem as :meth:`~jumpopt.problem.JumpProblem.to_data`, and optionally the
 warm start as the texts of a finished neighbour's ``summary.json`` and ``trajectory.csv``. The
-worker answers with a dict: the outcome, the result's summary and trajectory CSV text, its flat
-row and the limit check. The parent alone writes the output folder, so the workers of a remote
+worker answers with a dict: the outcome, the texts of the result's files (``trajectory.csv``,
+``summary.json``, ``solution.json``, encoded in the worker as :meth:`PlanResult.write` would),
+its flat row and the limit check. The parent alone writes the output folder, so the workers of a remote
 Dask cluster need no shared file system.
 
 Each worker process builds one planner session per method, on first use
@@ -24,6 +25,7 @@ from __future__ import annotations
 import concurrent.futures
 import contextlib
 import functools
+import json
 import multiprocessing
 import os
 import socket
@@ -37,17 +39,23 @@ from typing import Any
 import numpy as np
 
 from .errors import JumpoptError, ProblemError
+from .fileio import json_text
 from .planners import FunctionPlanner, Planner, make_planner
 from .problem import problem_from_data
-from .result import PlanResult
+from .result import SOLUTION_FILE, SUMMARY_FILE, TRAJECTORY_FILE, PlanResult
 from .sweep import Sweep
 from .sweep_store import USABLE, PointRecord, SweepStore
 
 EXECUTORS = ("process", "dask", "serial")
-#: Relative slack before a plan counts as over a torque or speed limit (solver tolerance).
-LIMIT_TOLERANCE = 1e-6
-#: Slack [rad] before a plan counts as outside a position limit.
-POSITION_TOLERANCE = 1e-9
+#: A plan counts as over a torque or speed limit when it exceeds it by more than this fraction,
+#: and over a position limit by more than POSITION_TOLERANCE [rad]. The optimizer enforces the
+#: limits at its knots; its dense reconstruction between knots can overshoot an active bound
+#: slightly (up to 0.24 mrad at the hip's 150° bound in tilt_speed). Smaller excursions are kept
+#: in the ``limits.*`` columns but do not make a plan infeasible.
+LIMIT_TOLERANCE = 1e-3
+POSITION_TOLERANCE = 1e-3
+#: Thread-count variables set to 1 for worker processes (see single_threaded_children).
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 TaskKey = tuple[str, int]
 
@@ -108,10 +116,11 @@ def classify(result: PlanResult, limits: dict[str, float | None]) -> tuple[str, 
     return ("over_limits", "; ".join(problems)) if problems else ("ok", "")
 
 
-def _warm_start(session: Planner, payload: dict[str, str] | None) -> PlanResult | None:
+def _warm_start(session: Planner, payload: dict[str, str | None] | None) -> PlanResult | None:
     if payload is None or isinstance(session, FunctionPlanner):   # a direct planner ignores it
         return None
-    return PlanResult.parse(payload["summary"], payload["trajectory"], payload["folder"])
+    solution = json.loads(payload["solution"]) if payload["solution"] is not None else None
+    return PlanResult.parse(payload["summary"], payload["trajectory"], solution, payload["folder"])
 
 
 def solve_point(task: dict[str, Any]) -> dict[str, Any]:
@@ -122,8 +131,7 @@ def solve_point(task: dict[str, Any]) -> dict[str, Any]:
     """
     answer: dict[str, Any] = {"variant": task["variant"], "point": task["point"],
                               "worker": {"host": socket.gethostname(), "pid": os.getpid()},
-                              "summary": None, "trajectory_csv": None, "row": {}, "limits": {},
-                              "solve_time": None}
+                              "files": None, "row": {}, "limits": {}, "solve_time": None}
     try:
         problem = problem_from_data(task["problem"], f"point {task['point']}")
         session = planner_session(problem.method)
@@ -135,9 +143,10 @@ def solve_point(task: dict[str, Any]) -> dict[str, Any]:
         return {**answer, "outcome": "error", "reason": str(exc)}
     limits = limit_usage(result)
     outcome, reason = classify(result, limits)
+    files = {TRAJECTORY_FILE: result.trajectory.to_csv(), SUMMARY_FILE: json_text(result.summary()),
+             SOLUTION_FILE: json_text(result.solution) if result.solution is not None else None}
     return {**answer, "outcome": outcome, "reason": reason, "limits": limits,
-            "row": result.flat_row(), "summary": result.summary(),
-            "trajectory_csv": result.trajectory.to_csv()}
+            "row": result.flat_row(), "files": files}
 
 
 def worker_environment() -> dict[str, Any]:
@@ -245,9 +254,27 @@ class WorkerPool:
 
 
 @contextlib.contextmanager
+def single_threaded_children() -> Iterator[None]:
+    """While open, processes started from here run their OpenMP and BLAS code on one thread
+    (the variables of :data:`THREAD_VARIABLES` that the user has not set are set to 1).
+
+    Each worker solves one point at a time, so the parallelism is across processes; threads
+    inside each worker only contend for the same cores (as Dask's nanny, which does the same).
+    """
+    added = [name for name in THREAD_VARIABLES if name not in os.environ]
+    os.environ.update(dict.fromkeys(added, "1"))
+    try:
+        yield
+    finally:
+        for name in added:
+            os.environ.pop(name, None)
+
+
+@contextlib.contextmanager
 def process_pool(workers: int) -> Iterator[WorkerPool]:
-    """``workers`` spawned processes (they import jumpopt from this process's ``sys.path``)."""
-    with concurrent.futures.ProcessPoolExecutor(
+    """``workers`` spawned processes (they import jumpopt from this process's ``sys.path``),
+    each single-threaded (:func:`single_threaded_children`)."""
+    with single_threaded_children(), concurrent.futures.ProcessPoolExecutor(
             max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         yield WorkerPool(submit=pool.submit, capacity=workers)
 
@@ -359,11 +386,16 @@ def run_tasks(sweep: Sweep, store: SweepStore, *, workers: int | None = None,
                     failures = _drive(sweep, store, scheduler_, pool, warm_start, bar, failures)
                 return
             except _PoolDied as died:
+                if died.completed == 0:
+                    raise JumpoptError(
+                        "a worker process died before finishing any point; the finished points "
+                        "are saved. In a script, call run_sweep under "
+                        "`if __name__ == '__main__':` (worker processes are spawned)") from None
                 for key in died.running:
                     deaths[key] = deaths.get(key, 0) + 1
                     if deaths[key] >= 2:
                         store.save(_crash(sweep, key, None, RuntimeError(
-                            "the worker process died twice while solving this point")), None, None)
+                            "the worker process died twice while solving this point")), {})
                         scheduler_.finish(key, usable=False)
                         failures += 1
                         bar.update(1)
@@ -372,17 +404,19 @@ def run_tasks(sweep: Sweep, store: SweepStore, *, workers: int | None = None,
 
 
 class _PoolDied(Exception):
-    """The process pool broke (a worker died); ``running`` were the tasks in flight."""
+    """The process pool broke (a worker died); ``running`` were the tasks in flight and
+    ``completed`` the tasks the pool had finished before."""
 
-    def __init__(self, running: list[TaskKey]):
+    def __init__(self, running: list[TaskKey], completed: int):
         super().__init__(f"{len(running)} task(s) lost with a worker process")
-        self.running = running
+        self.running, self.completed = running, completed
 
 
 def _drive(sweep: Sweep, store: SweepStore, scheduler: ContinuationScheduler, pool: WorkerPool,
            warm_start: bool, bar: Any, failures: int) -> int:
     """Keep ``pool`` busy until every task is saved; returns the running count of failures."""
     running: dict[concurrent.futures.Future, tuple[TaskKey, TaskKey | None]] = {}
+    completed = 0
     while True:
         while len(running) < pool.capacity:
             key = scheduler.next_task()
@@ -399,10 +433,11 @@ def _drive(sweep: Sweep, store: SweepStore, scheduler: ContinuationScheduler, po
                 answer = future.result()
                 record = _record(sweep, answer, warm)
             except BrokenProcessPool:
-                raise _PoolDied([key, *(k for k, _ in running.values())]) from None
+                raise _PoolDied([key, *(k for k, _ in running.values())], completed) from None
             except Exception as error:       # noqa: BLE001 -- a bug or a solver crash in a worker:
                 record, answer = _crash(sweep, key, warm, error), {}   # recorded, retried later
-            store.save(record, answer.get("summary"), answer.get("trajectory_csv"))
+            store.save(record, answer)
+            completed += 1
             scheduler.finish(key, record.outcome in USABLE)
             failures += record.outcome not in USABLE
             bar.update(1)

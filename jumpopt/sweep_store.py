@@ -4,7 +4,8 @@ Layout of ``DIR``::
 
     sweep.json                          the sweep (axes, variants, base problem) and its digest
     points/<variant>/<index>/           one folder per point and variant:
-        trajectory.csv, summary.json    the PlanResult (absent when the planner raised an error)
+        trajectory.csv, summary.json    the PlanResult (absent when the planner raised an error),
+        solution.json                   and the optimizer's NLP solution (warm starts its neighbours)
         point.json                      the sweep's record: outcome, reason, warm start, time, row
     sweep.csv                           one row per point and variant (see SweepResult.rows)
     figures/*.png, report.md            written by jumpopt.sweep_report
@@ -30,7 +31,7 @@ from typing import Any
 from . import __version__
 from .errors import ProblemError, ResultError
 from .fileio import write_json, write_text
-from .result import SUMMARY_FILE, TRAJECTORY_FILE, PlanResult
+from .result import SOLUTION_FILE, SUMMARY_FILE, TRAJECTORY_FILE, PlanResult
 from .sweep import Sweep
 
 MANIFEST_FILE = "sweep.json"
@@ -244,24 +245,28 @@ class SweepStore:
     def folder_of(self, variant: str, point: int) -> Path:
         return point_folder(self.folder, self.sweep, variant, point)
 
-    def save(self, record: PointRecord, summary: dict[str, Any] | None,
-             trajectory_csv: str | None) -> None:
-        """Write one finished task: its result files (if any), then its record (last)."""
+    def save(self, record: PointRecord, answer: dict[str, Any]) -> None:
+        """Write one finished task: the result files whose texts ``answer`` holds (a worker's
+        answer: ``trajectory.csv``, ``solution.json``, ``summary.json``, in the order of
+        :meth:`PlanResult.write`), then the record (last)."""
         where = self.folder_of(record.variant, record.point)
         where.mkdir(parents=True, exist_ok=True)
-        if summary is not None and trajectory_csv is not None:
-            write_text(where / TRAJECTORY_FILE, trajectory_csv)
-            write_json(where / SUMMARY_FILE, summary)
+        files = answer.get("files") or {}
+        for name in (TRAJECTORY_FILE, SOLUTION_FILE, SUMMARY_FILE):
+            if files.get(name) is not None:
+                write_text(where / name, files[name])
         write_json(where / RECORD_FILE, record.to_data())
         if record.outcome != "crash":
             self.done[(record.variant, record.point)] = record
 
-    def result_texts(self, variant: str, point: int) -> dict[str, str]:
-        """The raw texts of a done task's ``summary.json`` and ``trajectory.csv`` (to send a
-        warm start to a worker as plain data)."""
+    def result_texts(self, variant: str, point: int) -> dict[str, str | None]:
+        """The raw texts of a done task's ``summary.json``, ``trajectory.csv`` and
+        ``solution.json`` (None without one), to send a warm start to a worker as plain data."""
         where = self.folder_of(variant, point)
+        solution = where / SOLUTION_FILE
         return {"summary": (where / SUMMARY_FILE).read_text(encoding="utf-8"),
                 "trajectory": (where / TRAJECTORY_FILE).read_text(encoding="utf-8"),
+                "solution": solution.read_text(encoding="utf-8") if solution.is_file() else None,
                 "folder": str(where)}
 
     def result(self) -> SweepResult:

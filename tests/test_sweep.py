@@ -232,26 +232,36 @@ def test_spawned_workers_import_this_jumpopt():
 
 def test_five_points_equal_five_separate_solve_commands(tmp_path, capsys):
     data = sweep_data([{"field": "tilt", "values": {"start": "-pi/18", "stop": "pi/18", "num": 5}}],
-                      variants=["heuristic_adjusted"])
+                      variants=["heuristic_adjusted", "optimized"])
     code = main(["sweep", str(write_sweep(tmp_path, data)), "--out", str(tmp_path / "sweep"),
                  "--workers", "2", "--quiet"])
     assert code == 0
     sweep = load_sweep(tmp_path / "sweep.yaml")
-    rows = table(tmp_path / "sweep")
-    assert [row["outcome"] for row in rows] == ["ok"] * 5
-    for index, tilt in enumerate(np.linspace(-math.pi / 18, math.pi / 18, 5)):
-        problem = {**data["base"], "tilt": float(tilt), "method": "heuristic", "adjust_com_y": True}
-        path = tmp_path / f"p{index}.yaml"
-        path.write_text(yaml.safe_dump(problem))
-        assert main(["solve", str(path), "--out", str(tmp_path / f"solo{index}")]) == 0
-        solo = PlanResult.read(tmp_path / f"solo{index}")
-        swept = PlanResult.read(tmp_path / "sweep" / "points" / "heuristic_adjusted" / f"{index:04d}")
-        assert swept.summary() == solo.summary()
-        for name, column in solo.trajectory.columns().items():
-            assert np.array_equal(swept.trajectory.columns()[name], column), name
-        assert float(rows[index]["peak_torque.ankle"]) == solo.metrics.peak_torque.ankle
-        assert rows[index]["problem_hash"] == solo.problem.digest()
-        assert sweep.problems[("heuristic_adjusted", index)] == solo.problem
+    rows = {(r["variant"], int(r["point"])): r for r in table(tmp_path / "sweep")}
+    assert {r["outcome"] for r in rows.values()} == {"ok"}
+    for variant, overrides in (("heuristic_adjusted", {"method": "heuristic", "adjust_com_y": True}),
+                               ("optimized", {"method": "collocation"})):
+        for index, tilt in enumerate(np.linspace(-math.pi / 18, math.pi / 18, 5)):
+            path = tmp_path / f"{variant}{index}.yaml"
+            path.write_text(yaml.safe_dump({**data["base"], "tilt": float(tilt), **overrides}))
+            assert main(["solve", str(path), "--out", str(tmp_path / f"solo_{variant}{index}")]) == 0
+            solo = PlanResult.read(tmp_path / f"solo_{variant}{index}")
+            swept = PlanResult.read(tmp_path / "sweep" / "points" / variant / f"{index:04d}")
+            assert swept.problem == solo.problem == sweep.problems[(variant, index)]
+            assert rows[(variant, index)]["problem_hash"] == solo.problem.digest()
+            if variant == "heuristic_adjusted":          # a direct planner: bit for bit
+                assert swept.summary() == solo.summary()
+                for name, column in solo.trajectory.columns().items():
+                    assert np.array_equal(swept.trajectory.columns()[name], column), name
+                assert float(rows[(variant, index)]["peak_torque.ankle"]) == \
+                    solo.metrics.peak_torque.ankle
+            else:      # warm-started from a neighbour: the same optimum, to the solver's accuracy
+                assert swept.solver["objective"] == pytest.approx(solo.solver["objective"],
+                                                                  rel=1e-6)
+                assert swept.metrics.peak_torque.to_array() == pytest.approx(
+                    solo.metrics.peak_torque.to_array(), rel=1e-3)
+                assert swept.metrics.takeoff_time == pytest.approx(solo.metrics.takeoff_time,
+                                                                   rel=1e-4)
     capsys.readouterr()
 
 
@@ -280,10 +290,47 @@ def test_a_failing_point_is_recorded_and_the_rest_succeed(tmp_path):
     assert result.counts() == {"ok": 4, "error": 2, "over_limits": 2} and result.complete
 
 
+def test_optimizer_failures_are_recorded_with_the_diagnosis(tmp_path):
+    sweep = sweep_from_data(sweep_data(
+        [{"field": "tilt", "values": [-0.1, 0.0, 0.1, 0.0]},
+         {"field": "collocation.duration.max", "values": [0.5, 0.06, 0.5, 0.5]},
+         {"field": "robot.links[1].limits.torque", "values": [2.5, 2.5, 2.5, 0.8]}],
+        variants=["optimized"], combine="zip"), "optimizer.yaml")
+    result = run_sweep(sweep, tmp_path / "out", workers=2, figures=False)
+    records = [result.records[("optimized", k)] for k in range(4)]
+    assert [r.outcome for r in records] == ["ok", "failed", "ok", "error"]
+    assert "Infeasible_Problem_Detected" in records[1].reason
+    assert records[1].row["success"] is False and records[1].limits["torque_ratio"] > 0
+    assert "below the static torque" in records[3].reason and not records[3].row
+    assert records[2].warm_start in (None, 0)            # never seeded by the failed point
+    assert all(r.row["solver.iterations"] > 0 for r in records[:3])
+
+
+def test_warm_started_continuation_takes_fewer_iterations_than_cold(tmp_path):
+    data = sweep_data([{"field": "tilt", "values": {"start": "-pi/18", "stop": "pi/18", "num": 9}}],
+                      variants=["optimized"])
+    sweep = sweep_from_data(data, "continuation.yaml")
+    warm = run_sweep(sweep, tmp_path / "warm", workers=1, figures=False)
+    cold = run_sweep(sweep, tmp_path / "cold", workers=1, warm_start=False, figures=False)
+    for k in range(9):
+        w, c = warm.records[("optimized", k)], cold.records[("optimized", k)]
+        assert w.outcome == c.outcome == "ok"
+        assert c.warm_start is None and not c.row["solver.warm_start"]
+        if k == 0:                                   # one worker walks the chain from its start
+            assert w.warm_start is None
+            assert w.row["solver.iterations"] == c.row["solver.iterations"]
+            assert w.row["solver.objective"] == c.row["solver.objective"]
+            continue
+        assert w.warm_start == k - 1 and w.row["solver.warm_start"]
+        # 2.5° steps; measured 5-8 warm, 22-24 cold iterations
+        assert w.row["solver.iterations"] <= min(10, c.row["solver.iterations"] // 2)
+        assert w.row["solver.objective"] == pytest.approx(c.row["solver.objective"], rel=1e-6)
+
+
 def test_a_killed_sweep_resumes_with_one_result_per_point(tmp_path):
     data = sweep_data([{"field": "tilt", "values": {"start": -0.15, "stop": 0.15, "num": 40}}],
                       variants=["heuristic"])
-    data["base"]["evaluation"] = {"mode": "exact", "samples": 3001}     # slow each point down
+    data["base"]["evaluation"] = {"mode": "exact", "samples": 2001}     # slow each point down
     path, out = write_sweep(tmp_path, data), tmp_path / "out"
     command = [sys.executable, "-m", "jumpopt", "sweep", str(path), "--out", str(out),
                "--workers", "1", "--quiet"]
@@ -317,8 +364,8 @@ def local_run(tmp_path_factory):
     folder = tmp_path_factory.mktemp("local")
     sweep = sweep_from_data(sweep_data(
         [{"field": "tilt", "values": {"start": "-pi/18", "stop": "pi/18", "num": 4}},
-         {"field": "takeoff_velocity", "values": [0.5, 1.1]}], variants=HEURISTICS), "grid.yaml")
-    return sweep, run_sweep(sweep, folder / "out", workers=2), folder / "out"
+         {"field": "takeoff_velocity", "values": [0.5, 1.1]}]), "grid.yaml")
+    return sweep, run_sweep(sweep, folder / "out", workers=2, warm_start=False), folder / "out"
 
 
 def test_dask_cluster_run_equals_the_process_pool_run(tmp_path, local_run):
@@ -327,10 +374,12 @@ def test_dask_cluster_run_equals_the_process_pool_run(tmp_path, local_run):
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:
         result = run_sweep(sweep, tmp_path / "dask", scheduler=cluster.scheduler_address,
-                           figures=False)
-    hosts = {record.worker["pid"] for record in result.records.values()}
-    assert os.getpid() not in hosts
-    assert comparable(table(tmp_path / "dask")) == comparable(table(local))
+                           warm_start=False, figures=False)
+    assert os.getpid() not in {record.worker["pid"] for record in result.records.values()}
+    timing = {name for name in table(local)[0] if name.startswith("solver.time")}
+    strip = [{k: v for k, v in row.items() if k not in timing} for row in comparable(table(local))]
+    assert [{k: v for k, v in row.items() if k not in timing}
+            for row in comparable(table(tmp_path / "dask"))] == strip
     for key in sweep.tasks():
         dask_result = result.plan_result(*key)
         for name, column in PlanResult.read(
@@ -341,11 +390,11 @@ def test_dask_cluster_run_equals_the_process_pool_run(tmp_path, local_run):
 def test_table_report_and_figures(local_run):
     sweep, result, out = local_run
     rows = table(out)
-    assert len(rows) == 2 * 8 and list(rows[0])[:4] == ["variant", "point", "tilt",
+    assert len(rows) == 3 * 8 and list(rows[0])[:4] == ["variant", "point", "tilt",
                                                         "takeoff_velocity"]
     assert {"outcome", "feasible", "solve_time", "limits.torque_ratio", "peak_torque.ankle",
             "landing.ankle_y", "zmp_margin", "momentum_takeoff", "problem_hash"} <= set(rows[0])
-    for variant in HEURISTICS:
+    for variant in ("heuristic", "heuristic_adjusted", "optimized"):
         ankle = [abs(float(r["peak_torque.ankle"])) for r in rows
                  if r["variant"] == variant and float(r["takeoff_velocity"]) == 0.5]
         expected = 100 * (max(ankle) - min(ankle)) / min(ankle)
@@ -354,6 +403,7 @@ def test_table_report_and_figures(local_run):
     assert result.variation("heuristic_adjusted", "peak_torque.ankle")[(0.5,)] < 3   # 2.59 %
     report = (out / "report.md").read_text()
     assert "| heuristic | 4 | 4 | 0 | 0 | 0 |" in report
+    assert "| optimized | 8 | 0 | 0 | 0 | 0 |" in report      # it enforces the limits
     assert sorted(p.name for p in (out / "figures").iterdir()) == [
         "feasibility.png", "margin_momentum.png", "peak_torque.png"]
     manifest = json.loads((out / "sweep.json").read_text())
