@@ -48,11 +48,12 @@ def _sweep(args: argparse.Namespace) -> int:
     from .sweep import run_sweep
 
     result = run_sweep(Path(args.sweep), args.out, workers=args.workers, executor=args.executor,
-                       scheduler=args.scheduler, warm_start=not args.cold, progress=not args.quiet)
+                       scheduler=args.scheduler, warm_start=not args.cold, progress=not args.quiet,
+                       figures=not args.no_figures)
     counts = result.counts()
     print(f"{result.sweep.name}: {result.sweep.point_count} points x {len(result.sweep.variants)} "
           "variants: " + ", ".join(f"{counts[o]} {o}" for o in counts)
-          + f"; sweep.csv, report.md and figures in {args.out}")
+          + f"; sweep.csv, report.md{'' if args.no_figures else ' and figures'} in {args.out}")
     if not result.complete:
         print(f"jumpopt: {counts['crash']} point(s) crashed (tracebacks in their point.json); "
               "run the same command again to retry them", file=sys.stderr)
@@ -95,6 +96,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="address of a Dask scheduler, e.g. tcp://host:8786 (implies dask)")
     sweep.add_argument("--cold", action="store_true",
                        help="no warm starts: every solve starts cold")
+    sweep.add_argument("--no-figures", action="store_true", help="write no figures")
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
     sweep.set_defaults(run=_sweep)
     return parser

@@ -2,7 +2,8 @@
 
 Only plain data crosses a process boundary. A task sent to a worker is a dict: the variant name,
 the point index, the problem as :meth:`~jumpopt.problem.JumpProblem.to_data`, and optionally the
-warm start as the texts of a finished neighbour's ``summary.json`` and ``trajectory.csv``. The
+warm start as the texts of a finished neighbour's result files (``summary.json``,
+``trajectory.csv``, ``solution.json``). The
 worker answers with a dict: the outcome, the texts of the result's files (``trajectory.csv``,
 ``summary.json``, ``solution.json``, encoded in the worker as :meth:`PlanResult.write` would),
 its flat row and the limit check. The parent alone writes the output folder, so the workers of a remote
@@ -22,6 +23,7 @@ successful point of its chain (``warm_start``), or cold when there is none.
 
 from __future__ import annotations
 
+import collections
 import concurrent.futures
 import contextlib
 import functools
@@ -34,6 +36,7 @@ import traceback
 from collections.abc import Callable, Iterator
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -116,11 +119,13 @@ def classify(result: PlanResult, limits: dict[str, float | None]) -> tuple[str, 
     return ("over_limits", "; ".join(problems)) if problems else ("ok", "")
 
 
-def _warm_start(session: Planner, payload: dict[str, str | None] | None) -> PlanResult | None:
+def _warm_start(session: Planner, payload: dict[str, Any] | None) -> PlanResult | None:
     if payload is None or isinstance(session, FunctionPlanner):   # a direct planner ignores it
         return None
-    solution = json.loads(payload["solution"]) if payload["solution"] is not None else None
-    return PlanResult.parse(payload["summary"], payload["trajectory"], solution, payload["folder"])
+    files = payload["files"]
+    solution = json.loads(files[SOLUTION_FILE]) if files.get(SOLUTION_FILE) is not None else None
+    return PlanResult.parse(files[SUMMARY_FILE], files[TRAJECTORY_FILE], solution,
+                            payload["folder"])
 
 
 def solve_point(task: dict[str, Any]) -> dict[str, Any]:
@@ -338,11 +343,30 @@ def worker_pool(executor: str, workers: int | None, scheduler: str | None) -> It
 
 
 # -- the loop -----------------------------------------------------------------------------------
-def _task(sweep: Sweep, store: SweepStore, key: TaskKey, warm: TaskKey | None) -> dict[str, Any]:
+def _task(sweep: Sweep, key: TaskKey, warm_files: dict[str, str | None] | None,
+          warm_folder: Path | None) -> dict[str, Any]:
     variant, point = key
-    return {"variant": variant, "point": point,
-            "problem": sweep.problems[key].to_data(),
-            "warm_start": store.result_texts(*warm) if warm is not None else None}
+    warm = None if warm_files is None else {"files": warm_files, "folder": str(warm_folder)}
+    return {"variant": variant, "point": point, "problem": sweep.problems[key].to_data(),
+            "warm_start": warm}
+
+
+class _RecentFiles:
+    """The result texts of the last few finished tasks, so that a neighbour's warm start does not
+    wait for them to reach the disk (older ones are read back from the folder)."""
+
+    def __init__(self, store: SweepStore, size: int):
+        self._store, self._size = store, size
+        self._files: collections.OrderedDict[TaskKey, dict[str, str | None]] = \
+            collections.OrderedDict()
+
+    def put(self, key: TaskKey, files: dict[str, str | None]) -> None:
+        self._files[key] = files
+        while len(self._files) > self._size:
+            self._files.popitem(last=False)
+
+    def get(self, key: TaskKey) -> dict[str, str | None]:
+        return self._files[key] if key in self._files else self._store.result_texts(*key)
 
 
 def _record(sweep: Sweep, answer: dict[str, Any], warm: TaskKey | None) -> PointRecord:
@@ -414,31 +438,52 @@ class _PoolDied(Exception):
 
 def _drive(sweep: Sweep, store: SweepStore, scheduler: ContinuationScheduler, pool: WorkerPool,
            warm_start: bool, bar: Any, failures: int) -> int:
-    """Keep ``pool`` busy until every task is saved; returns the running count of failures."""
+    """Keep ``pool`` busy until every task is saved; returns the running count of failures.
+
+    Finished tasks are marked done and new ones dispatched before the finished ones are written,
+    so the workers compute while this process writes.
+    """
     running: dict[concurrent.futures.Future, tuple[TaskKey, TaskKey | None]] = {}
-    completed = 0
-    while True:
+    recent = _RecentFiles(store, size=8 * pool.capacity)
+
+    def fill() -> None:
         while len(running) < pool.capacity:
             key = scheduler.next_task()
             if key is None:
-                break
+                return
             warm = scheduler.warm_start(key) if warm_start else None
-            running[pool.submit(solve_point, _task(sweep, store, key, warm))] = (key, warm)
+            task = _task(sweep, key, recent.get(warm) if warm else None,
+                         store.folder_of(*warm) if warm else None)
+            running[pool.submit(solve_point, task)] = (key, warm)
+
+    completed = 0
+    while True:
+        fill()
         if not running:
             return failures
         finished, _ = concurrent.futures.wait(running, return_when=concurrent.futures.FIRST_COMPLETED)
+        arrived, lost = [], []
         for future in finished:
             key, warm = running.pop(future)
             try:
                 answer = future.result()
                 record = _record(sweep, answer, warm)
             except BrokenProcessPool:
-                raise _PoolDied([key, *(k for k, _ in running.values())], completed) from None
+                lost.append(key)
+                continue
             except Exception as error:       # noqa: BLE001 -- a bug or a solver crash in a worker:
                 record, answer = _crash(sweep, key, warm, error), {}   # recorded, retried later
+            scheduler.finish(key, record.outcome in USABLE)
+            if record.outcome in USABLE:
+                recent.put(key, answer["files"])
+            arrived.append((record, answer))
+        if not lost:
+            fill()
+        for record, answer in arrived:
             store.save(record, answer)
             completed += 1
-            scheduler.finish(key, record.outcome in USABLE)
             failures += record.outcome not in USABLE
             bar.update(1)
             bar.set_postfix(failed=failures, refresh=False)
+        if lost:
+            raise _PoolDied([*lost, *(k for k, _ in running.values())], completed)

@@ -260,14 +260,11 @@ class SweepStore:
             self.done[(record.variant, record.point)] = record
 
     def result_texts(self, variant: str, point: int) -> dict[str, str | None]:
-        """The raw texts of a done task's ``summary.json``, ``trajectory.csv`` and
-        ``solution.json`` (None without one), to send a warm start to a worker as plain data."""
+        """The texts of a done task's result files by name (None for a missing
+        ``solution.json``), as a worker's answer holds them (to send a warm start as plain data)."""
         where = self.folder_of(variant, point)
-        solution = where / SOLUTION_FILE
-        return {"summary": (where / SUMMARY_FILE).read_text(encoding="utf-8"),
-                "trajectory": (where / TRAJECTORY_FILE).read_text(encoding="utf-8"),
-                "solution": solution.read_text(encoding="utf-8") if solution.is_file() else None,
-                "folder": str(where)}
+        return {name: (where / name).read_text(encoding="utf-8") if (where / name).is_file()
+                else None for name in (TRAJECTORY_FILE, SOLUTION_FILE, SUMMARY_FILE)}
 
     def result(self) -> SweepResult:
         """The sweep's records so far (done tasks and crashes) as a :class:`SweepResult`."""

@@ -6,10 +6,12 @@ import csv
 import io
 import json
 import math
+import multiprocessing
 import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
@@ -357,6 +359,34 @@ def test_a_killed_sweep_resumes_with_one_result_per_point(tmp_path):
     assert sorted(int(r["point"]) for r in rows) == list(range(40))
     assert {r["outcome"] for r in rows} == {"ok"}
     assert not list(out.rglob(".*")), "temporary files left behind"
+
+
+def test_a_killed_worker_process_is_replaced_and_its_point_retried(tmp_path):
+    data = sweep_data([{"field": "tilt", "values": {"start": -0.15, "stop": 0.15, "num": 30}}],
+                      variants=["heuristic"])
+    data["base"]["evaluation"] = {"mode": "exact", "samples": 2001}
+    sweep = sweep_from_data(data, "killed.yaml")
+    records = tmp_path / "out" / "points" / "heuristic"
+    killed = []
+
+    def kill_a_worker() -> None:
+        deadline = time.monotonic() + 60
+        while len(list(records.glob(f"*/{RECORD_FILE}"))) < 3 and time.monotonic() < deadline:
+            time.sleep(0.005)
+        workers = multiprocessing.active_children()
+        if workers:
+            os.kill(workers[0].pid, signal.SIGKILL)
+            killed.append(workers[0].pid)
+
+    killer = threading.Thread(target=kill_a_worker)
+    killer.start()
+    result = run_sweep(sweep, tmp_path / "out", workers=2, figures=False)
+    killer.join()
+    assert killed, "no worker was killed"
+    assert result.complete and result.counts() == {"ok": 30}
+    pids = {record.worker["pid"] for record in result.records.values()}
+    assert len(pids) >= 3                      # the broken pool was replaced by a new one
+    assert sorted(p.name for p in records.iterdir()) == [f"{k:04d}" for k in range(30)]
 
 
 @pytest.fixture(scope="module")
