@@ -54,6 +54,13 @@ COMBINE_MODES = ("product", "zip")
 #: Variant names become folder and column names: letters, digits, ``_``, ``-`` and ``.``.
 _VARIANT_NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
 _RANGE_KEYS = ({"start", "stop", "num"}, {"start", "stop", "step"})
+#: Units of the numeric problem fields, by field path or by the last step of the path.
+FIELD_UNITS = {"takeoff_velocity": "m/s", "takeoff_velocity_y": "m/s", "com_y": "m",
+               "torque": "N·m", "velocity": "rad/s", "stall_torque": "N·m",
+               "no_load_speed": "rad/s", "length": "m", "com": "m", "mass": "kg",
+               "inertia": "kg·m²", "gravity": "m/s²", "zmp_margin": "m", "min": "s", "max": "s",
+               "torque_rate_limit": "N·m/s", "takeoff_momentum": "kg·m²/s",
+               "zmp_force_threshold": "× M·g"}
 #: The validator that marks an angle field (``jumpopt.validation.Angle``).
 _ANGLE_MARKER = get_args(Angle)[1]
 
@@ -101,8 +108,12 @@ class SweepAxis:
 
     @property
     def label(self) -> str:
-        """Axis label for tables and figures (angles plotted in degrees)."""
-        return f"{self.field} [deg]" if self.angle else self.field
+        """Axis label for figures: the field and its unit (angles plotted in degrees)."""
+        if self.angle:
+            return f"{self.field} [deg]"
+        last = field_path_steps(self.field)[-1]
+        unit = FIELD_UNITS.get(self.field, FIELD_UNITS.get(str(last), ""))
+        return f"{self.field} [{unit}]" if unit else self.field
 
 
 @dataclass(frozen=True)

@@ -8,8 +8,8 @@ variant (per variant and combination of the other axes' values when there are se
 * ``margin_momentum``: the ZMP margin (while N ≥ the threshold), the paper-style margin, and the
   angular momentum about the CoM at take-off;
 * ``feasibility`` (two axes in a full grid only): per variant, a heat map of the largest fraction
-  of a joint's torque limit the plan uses, the contour where it reaches the limit, and crosses
-  where the planner failed.
+  of a joint's torque limit the plan uses, the contour where it reaches the limit, crosses where
+  the planner failed and circles where a plan within the torque limits exceeds another limit.
 
 Points that failed are left out of the curves (gaps), so a curve never shows a failed solve.
 """
@@ -80,9 +80,9 @@ def _plot_lines(result: SweepResult, axes: Any, column: str, scale: float = 1.0)
                       label=name if g in (0, len(curves) - 1) else None)
 
 
-def _legend(axes: Any) -> None:
+def _legend(axes: Any, loc: str = "best") -> None:
     if axes.get_legend_handles_labels()[0]:
-        axes.legend(fontsize=7)
+        axes.legend(fontsize=7, loc=loc)
 
 
 def figure_peak_torque(result: SweepResult) -> Any:
@@ -145,7 +145,7 @@ def figure_feasibility(result: SweepResult) -> Any | None:
     image = None
     for panel, variant in zip(panels, sweep.variants, strict=True):
         ratio = np.full((len(y), len(x)), np.nan)
-        failed = []
+        failed, other_limit = [], []
         feasible = 0
         for index, (i, j) in enumerate(sweep.positions):
             record = result.records.get((variant.name, index))
@@ -153,6 +153,8 @@ def figure_feasibility(result: SweepResult) -> Any | None:
                 continue
             if record.outcome in USABLE:
                 ratio[j, i] = record.limits["torque_ratio"]
+                if record.outcome == "over_limits" and ratio[j, i] <= 1.0:
+                    other_limit.append((x[i], y[j]))
             else:
                 failed.append((x[i], y[j]))
             feasible += record.feasible
@@ -162,12 +164,15 @@ def figure_feasibility(result: SweepResult) -> Any | None:
             panel.contour(x, y, ratio, levels=[1.0], colors="k", linewidths=1.5)
         if failed:
             panel.plot(*zip(*failed, strict=True), "kx", ms=5, label="planner failed")
-            panel.legend(fontsize=7, loc="upper left")
+        if other_limit:
+            panel.plot(*zip(*other_limit, strict=True), "o", mfc="none", mec="k", ms=4,
+                       label="over a speed or position limit")
+        _legend(panel, loc="upper left")
         panel.set_title(f"{variant.name}: {feasible}/{sweep.point_count} feasible", fontsize=10)
         panel.set_xlabel(first.label)
     panels[0].set_ylabel(second.label)
     figure.colorbar(image, ax=list(panels), label="max |τ| / torque limit (contour: 1)")
-    figure.suptitle(f"{sweep.name}: where the jump fits the robot's torque limits")
+    figure.suptitle(f"{sweep.name}: where the jump fits the robot's joint limits")
     return figure
 
 

@@ -51,12 +51,11 @@ from .sweep_store import USABLE, PointRecord, SweepStore
 
 EXECUTORS = ("process", "dask", "serial")
 #: A plan counts as over a torque or speed limit when it exceeds it by more than this fraction,
-#: and over a position limit by more than POSITION_TOLERANCE [rad]. The optimizer enforces the
-#: limits at its knots; its dense reconstruction between knots can overshoot an active bound
-#: slightly (up to 0.24 mrad at the hip's 150° bound in tilt_speed). Smaller excursions are kept
-#: in the ``limits.*`` columns but do not make a plan infeasible.
-LIMIT_TOLERANCE = 1e-3
-POSITION_TOLERANCE = 1e-3
+#: and over a position limit by more than POSITION_TOLERANCE [rad]: the solver's accuracy, no
+#: more. (The optimizer enforces the limits at its knots; its dense trajectory between the knots
+#: can overshoot an active bound, and such a plan is reported as over the limit, with the amount.)
+LIMIT_TOLERANCE = 1e-6
+POSITION_TOLERANCE = 1e-6
 #: Thread-count variables set to 1 for worker processes (see single_threaded_children).
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
@@ -114,8 +113,14 @@ def classify(result: PlanResult, limits: dict[str, float | None]) -> tuple[str, 
     if (limits["actuator_ratio"] or 0.0) > 1.0 + LIMIT_TOLERANCE:
         problems.append(f"the torque exceeds the actuator's torque-speed line "
                         f"({limits['actuator_ratio']:.4g} of it)")
-    if limits["position_excess"] > POSITION_TOLERANCE:
-        problems.append(f"a joint leaves its position limits by {limits['position_excess']:.4g} rad")
+    for joint, link, low, high in zip(joints, result.problem.robot.links,
+                                      result.trajectory.q.min(axis=0),
+                                      result.trajectory.q.max(axis=0), strict=True):
+        lower, upper = link.limits.position
+        excess = max(lower - low, high - upper)
+        if excess > POSITION_TOLERANCE:
+            problems.append(f"{joint} angle leaves its limits [{lower:.4g}, {upper:.4g}] rad "
+                            f"by {excess:.3g} rad")
     return ("over_limits", "; ".join(problems)) if problems else ("ok", "")
 
 

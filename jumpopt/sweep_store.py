@@ -28,6 +28,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from . import __version__
 from .errors import ProblemError, ResultError
 from .fileio import write_json, write_text
@@ -167,10 +169,15 @@ class SweepResult:
 
 
 def _cell(value: Any) -> str:
+    """A CSV cell: floats at full precision (numpy scalars as plain numbers), NaN and None empty."""
     if value is None:
         return ""
-    if isinstance(value, float):
-        return repr(value) if math.isfinite(value) else ""
+    if isinstance(value, bool | np.bool_):
+        return str(bool(value))
+    if isinstance(value, float | np.floating):
+        return repr(float(value)) if math.isfinite(value) else ""
+    if isinstance(value, np.integer):
+        return str(int(value))
     return str(value)
 
 

@@ -424,6 +424,11 @@ def test_table_report_and_figures(local_run):
                                                         "takeoff_velocity"]
     assert {"outcome", "feasible", "solve_time", "limits.torque_ratio", "peak_torque.ankle",
             "landing.ankle_y", "zmp_margin", "momentum_takeoff", "problem_hash"} <= set(rows[0])
+    numbers = [k for k in rows[0] if k.startswith(("peak_", "landing.", "zmp_", "limits.", "solver.o"))]
+    for row in rows:           # every number reads back as a plain float (or is empty)
+        for name in numbers:
+            if row[name] not in ("", "True", "False"):
+                float(row[name])
     for variant in ("heuristic", "heuristic_adjusted", "optimized"):
         ankle = [abs(float(r["peak_torque.ankle"])) for r in rows
                  if r["variant"] == variant and float(r["takeoff_velocity"]) == 0.5]
@@ -433,7 +438,10 @@ def test_table_report_and_figures(local_run):
     assert result.variation("heuristic_adjusted", "peak_torque.ankle")[(0.5,)] < 3   # 2.59 %
     report = (out / "report.md").read_text()
     assert "| heuristic | 4 | 4 | 0 | 0 | 0 |" in report
-    assert "| optimized | 8 | 0 | 0 | 0 | 0 |" in report      # it enforces the limits
+    optimized = [r for r in rows if r["variant"] == "optimized"]
+    assert {r["outcome"] for r in optimized} <= {"ok", "over_limits"}   # it plans every point
+    assert max(float(r["limits.torque_ratio"]) for r in optimized) < 1.0 < max(
+        float(r["limits.torque_ratio"]) for r in rows if r["variant"] == "heuristic")
     assert sorted(p.name for p in (out / "figures").iterdir()) == [
         "feasibility.png", "margin_momentum.png", "peak_torque.png"]
     manifest = json.loads((out / "sweep.json").read_text())
