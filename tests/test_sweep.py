@@ -77,6 +77,14 @@ def test_tilt_speed_file_is_a_full_grid():
                                 "takeoff_velocity": pytest.approx(0.4)}
 
 
+def test_optimizer_tilt_file_names_an_inline_variant():
+    sweep = load_sweep(PROBLEMS / "sweeps" / "optimizer_tilt.yaml")
+    assert [v.name for v in sweep.variants] == ["optimized", "optimized_adjusted"]
+    adjusted = sweep.problems[("optimized_adjusted", 0)]
+    assert adjusted.method == "collocation" and adjusted.adjust_com_y
+    assert adjusted.target_com_y == pytest.approx(-0.04508, abs=1e-5)      # Table II, φ = −π/18
+
+
 def test_ranges_by_step_angles_in_degrees_and_zip():
     sweep = sweep_from_data(sweep_data(
         [{"field": "tilt", "values": {"start": "-10 deg", "stop": "10 deg", "step": "5 deg"}},
