@@ -16,7 +16,8 @@ Every value goes through the problem's own validation, so angle fields accept ``
 axes into points and validates the problem of every point and variant before any work starts: bad
 input raises one :class:`~jumpopt.errors.ProblemError` naming the file and the key.
 
-:func:`run_sweep` runs the points (worker processes or a Dask cluster, :mod:`jumpopt.sweep_runner`),
+:func:`run_sweep` runs the points (:mod:`jumpopt.sweep_runner`, in the pools of
+:mod:`jumpopt.sweep_pools`: worker processes, a Dask cluster),
 saves each result as it finishes and resumes a killed sweep (:mod:`jumpopt.sweep_store`), and writes
 ``sweep.csv`` and the figures (:mod:`jumpopt.sweep_report`).
 """

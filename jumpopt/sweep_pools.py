@@ -1,0 +1,115 @@
+"""Where a sweep's tasks run: a pool of spawned processes, a Dask cluster, or this process.
+
+Each pool is a context manager yielding a :class:`WorkerPool`: ``submit(fn, arg)`` returning a
+:class:`concurrent.futures.Future`, and the number of tasks that run at once. The sweep loop
+(:mod:`jumpopt.sweep_runner`) is the same for all of them.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import contextlib
+import multiprocessing
+import os
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import Any
+
+from .errors import ProblemError
+
+EXECUTORS = ("process", "dask", "serial")
+#: Thread-count variables set to 1 for worker processes (see single_threaded_children).
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@dataclass(frozen=True)
+class WorkerPool:
+    """A place to run tasks: ``submit(fn, arg)`` returns a concurrent future; ``capacity`` is the
+    number of tasks that run at once."""
+
+    submit: Callable[..., concurrent.futures.Future]
+    capacity: int
+
+
+@contextlib.contextmanager
+def single_threaded_children() -> Iterator[None]:
+    """While open, processes started from here run their OpenMP and BLAS code on one thread
+    (the variables of :data:`THREAD_VARIABLES` that the user has not set are set to 1).
+
+    Each worker solves one point at a time, so the parallelism is across processes; threads
+    inside each worker only contend for the same cores (as Dask's nanny, which does the same).
+    """
+    added = [name for name in THREAD_VARIABLES if name not in os.environ]
+    os.environ.update(dict.fromkeys(added, "1"))
+    try:
+        yield
+    finally:
+        for name in added:
+            os.environ.pop(name, None)
+
+
+@contextlib.contextmanager
+def process_pool(workers: int) -> Iterator[WorkerPool]:
+    """``workers`` spawned processes (they import jumpopt from this process's ``sys.path``),
+    each single-threaded (:func:`single_threaded_children`)."""
+    with single_threaded_children(), concurrent.futures.ProcessPoolExecutor(
+            max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        yield WorkerPool(submit=pool.submit, capacity=workers)
+
+
+@contextlib.contextmanager
+def serial_pool() -> Iterator[WorkerPool]:
+    """Run each task in this process when submitted (for debugging)."""
+
+    def submit(function: Callable[..., Any], *args: Any) -> concurrent.futures.Future:
+        future: concurrent.futures.Future = concurrent.futures.Future()
+        future.set_result(function(*args))
+        return future
+
+    yield WorkerPool(submit=submit, capacity=1)
+
+
+@contextlib.contextmanager
+def dask_pool(workers: int, scheduler: str | None) -> Iterator[WorkerPool]:
+    """A Dask cluster: the scheduler at ``scheduler`` (``tcp://host:port``), or a local cluster
+    of ``workers`` single-threaded worker processes."""
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise ProblemError("the dask executor needs Dask distributed: "
+                           "pip install 'jumpopt[distributed]'") from None
+    with contextlib.ExitStack() as stack:
+        if scheduler is None:
+            cluster = stack.enter_context(LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None))
+            client = stack.enter_context(Client(cluster))
+        else:
+            try:
+                client = stack.enter_context(Client(scheduler, timeout="10s"))
+            except (OSError, TimeoutError) as exc:
+                raise ProblemError(f"--scheduler {scheduler}: cannot reach the Dask scheduler "
+                                   f"({exc})") from None
+        capacity = max(1, sum(client.nthreads().values()))
+        executor = client.get_executor(pure=False)
+        yield WorkerPool(submit=executor.submit, capacity=capacity)
+
+
+@contextlib.contextmanager
+def worker_pool(executor: str, workers: int | None, scheduler: str | None) -> Iterator[WorkerPool]:
+    """The pool for ``executor`` (one of :data:`EXECUTORS`); ``workers`` defaults to the cores."""
+    if scheduler is not None and executor != "dask":
+        executor = "dask"
+    if executor not in EXECUTORS:
+        raise ProblemError(f"executor: unknown executor {executor!r}; valid ones are "
+                           f"{list(EXECUTORS)}")
+    if workers is not None and workers < 1:
+        raise ProblemError(f"workers: must be at least 1, got {workers}")
+    count = workers or os.cpu_count() or 1
+    if executor == "serial":
+        pool = serial_pool()
+    elif executor == "dask":
+        pool = dask_pool(count, scheduler)
+    else:
+        pool = process_pool(count)
+    with pool as ready:
+        yield ready
