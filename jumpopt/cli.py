@@ -168,6 +168,28 @@ def _plot(args: argparse.Namespace) -> int:
     written = write_figures(results, out, animation=not args.no_animation)
     print(f"{len(written)} figure files written to {out}")
     return EXIT_OK
+def _sweep(args: argparse.Namespace) -> int:
+    from .sweep import run_sweep
+
+    result = run_sweep(Path(args.sweep), args.out, workers=args.workers, executor=args.executor,
+                       scheduler=args.scheduler, warm_start=not args.cold, progress=not args.quiet,
+                       figures=not args.no_figures)
+    counts = result.counts()
+    print(f"{result.sweep.name}: {result.sweep.point_count} points x {len(result.sweep.variants)} "
+          "variants: " + ", ".join(f"{counts[o]} {o}" for o in counts)
+          + f"; sweep.csv, report.md{'' if args.no_figures else ' and figures'} in {args.out}")
+    if not result.complete:
+        print(f"jumpopt: {counts['crash']} point(s) crashed (tracebacks in their point.json); "
+              "run the same command again to retry them", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -211,6 +233,22 @@ def build_parser() -> argparse.ArgumentParser:
                       "result folder)")
     plot.add_argument("--no-animation", action="store_true", help="skip the animated GIF")
     plot.set_defaults(run=_plot)
+
+    sweep = commands.add_parser("sweep", help="run a sweep file: many problems, several planners")
+    sweep.add_argument("sweep", help="sweep YAML file")
+    sweep.add_argument("--out", required=True,
+                       help="output folder (run again into the same folder to resume)")
+    sweep.add_argument("--workers", type=_positive_int, default=None,
+                       help="worker processes (default: one per core)")
+    sweep.add_argument("--executor", choices=("process", "dask", "serial"), default="process",
+                       help="process pool (default), Dask cluster, or this process")
+    sweep.add_argument("--scheduler", default=None,
+                       help="address of a Dask scheduler, e.g. tcp://host:8786 (implies dask)")
+    sweep.add_argument("--cold", action="store_true",
+                       help="no warm starts: every solve starts cold")
+    sweep.add_argument("--no-figures", action="store_true", help="write no figures")
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    sweep.set_defaults(run=_sweep)
     return parser
 
 

@@ -1,0 +1,395 @@
+"""Running a sweep's tasks: worker processes or a Dask cluster, continuation, progress.
+
+Only plain data crosses a process boundary. A task sent to a worker is a dict: the variant name,
+the point index, the problem as :meth:`~jumpopt.problem.JumpProblem.to_data`, and optionally the
+warm start as the texts of a finished neighbour's result files (``summary.json``,
+``trajectory.csv``, ``solution.json``). The
+worker answers with a dict: the outcome, the texts of the result's files (``trajectory.csv``,
+``summary.json``, ``solution.json``, encoded in the worker as :meth:`PlanResult.write` would),
+its flat row and the limit check. The parent alone writes the output folder, so the workers of a remote
+Dask cluster need no shared file system.
+
+Each worker process builds one planner session per method, on first use
+(:func:`planner_session`), and reuses it for every point it solves; processes are started with
+``spawn``, so nothing relies on ``fork`` inheriting CasADi objects.
+
+Continuation (:class:`ContinuationScheduler`): the points of one variant that differ only in the
+first axis form a chain. The next task given to a free worker is, in order of preference, a
+pending point next to a finished point of its chain; the first point of a chain not yet started;
+else the pending point farthest from any finished or running point of its chain (a new seed, so
+two workers can extend one chain from both ends). Each task starts from the nearest finished,
+successful point of its chain (``warm_start``), or cold when there is none.
+"""
+
+from __future__ import annotations
+
+import collections
+import concurrent.futures
+import functools
+import json
+import os
+import socket
+import time
+import traceback
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import JumpoptError
+from .fileio import json_text
+from .planners import FunctionPlanner, Planner, make_planner
+from .problem import problem_from_data
+from .result import SOLUTION_FILE, SUMMARY_FILE, TRAJECTORY_FILE, PlanResult
+from .sweep import Sweep
+from .sweep_pools import WorkerPool, worker_pool
+from .sweep_store import USABLE, PointRecord, SweepStore
+
+#: A plan counts as over a torque or speed limit when it exceeds it by more than this fraction,
+#: and over a position limit by more than POSITION_TOLERANCE [rad]: the solver's accuracy, no
+#: more. (The optimizer enforces the limits at its knots; its dense trajectory between the knots
+#: can overshoot an active bound, and such a plan is reported as over the limit, with the amount.)
+LIMIT_TOLERANCE = 1e-6
+POSITION_TOLERANCE = 1e-6
+
+TaskKey = tuple[str, int]
+
+
+# -- in the worker ------------------------------------------------------------------------------
+@functools.cache
+def planner_session(method: str) -> Planner:
+    """This process's planner session for ``method``, built on first use and then reused."""
+    return make_planner(method)
+
+
+def limit_usage(result: PlanResult) -> dict[str, float | None]:
+    """How much of the robot's joint limits a plan uses.
+
+    ``torque_ratio`` / ``velocity_ratio``: max over joints and samples of |τ|/τ_max and
+    |q̇|/q̇_max (> 1: over the limit); ``actuator_ratio``: max |τ|/(τ_stall·(1 − |q̇|/ω_0)) for the
+    joints with an actuator model (None without); ``position_excess`` [rad]: how far the plan
+    leaves the position limits (0 inside).
+    """
+    links = result.problem.robot.links
+    trajectory = result.trajectory
+    torque = np.abs(trajectory.tau).max(axis=0) / [link.limits.torque for link in links]
+    speed = np.abs(trajectory.qd).max(axis=0) / [link.limits.velocity for link in links]
+    lower = np.array([link.limits.position[0] for link in links])
+    upper = np.array([link.limits.position[1] for link in links])
+    excess = max(0.0, float(np.max(lower - trajectory.q.min(axis=0))),
+                 float(np.max(trajectory.q.max(axis=0) - upper)))
+    actuator = None
+    for k, link in enumerate(links):
+        if link.actuator is not None:
+            available = link.actuator.stall_torque * (
+                1.0 - np.abs(trajectory.qd[:, k]) / link.actuator.no_load_speed)
+            with np.errstate(divide="ignore"):
+                ratio = float(np.max(np.abs(trajectory.tau[:, k]) / np.maximum(available, 0.0)))
+            actuator = ratio if actuator is None else max(actuator, ratio)
+    return {"torque_ratio": float(torque.max()), "velocity_ratio": float(speed.max()),
+            "actuator_ratio": actuator, "position_excess": excess}
+
+
+def classify(result: PlanResult, limits: dict[str, float | None]) -> tuple[str, str]:
+    """The outcome of a returned plan and its reason (see :data:`jumpopt.sweep_store.OUTCOMES`)."""
+    if not result.success:
+        return "failed", result.message or result.status
+    problems = []
+    joints = [link.joint for link in result.problem.robot.links]
+    for name, unit, column, bound in (("torque", "N·m", result.trajectory.tau, "torque"),
+                                      ("speed", "rad/s", result.trajectory.qd, "velocity")):
+        peaks = np.abs(column).max(axis=0)
+        for joint, peak, link in zip(joints, peaks, result.problem.robot.links, strict=True):
+            limit = getattr(link.limits, bound)
+            if peak > limit * (1.0 + LIMIT_TOLERANCE):
+                problems.append(f"{joint} {name} {peak:.4g} {unit} exceeds its limit {limit:.4g} {unit}")
+    if (limits["actuator_ratio"] or 0.0) > 1.0 + LIMIT_TOLERANCE:
+        problems.append(f"the torque exceeds the actuator's torque-speed line "
+                        f"({limits['actuator_ratio']:.4g} of it)")
+    for joint, link, low, high in zip(joints, result.problem.robot.links,
+                                      result.trajectory.q.min(axis=0),
+                                      result.trajectory.q.max(axis=0), strict=True):
+        lower, upper = link.limits.position
+        excess = max(lower - low, high - upper)
+        if excess > POSITION_TOLERANCE:
+            problems.append(f"{joint} angle leaves its limits [{lower:.4g}, {upper:.4g}] rad "
+                            f"by {excess:.3g} rad")
+    return ("over_limits", "; ".join(problems)) if problems else ("ok", "")
+
+
+def _warm_start(session: Planner, payload: dict[str, Any] | None) -> PlanResult | None:
+    if payload is None or isinstance(session, FunctionPlanner):   # a direct planner ignores it
+        return None
+    files = payload["files"]
+    solution = json.loads(files[SOLUTION_FILE]) if files.get(SOLUTION_FILE) is not None else None
+    return PlanResult.parse(files[SUMMARY_FILE], files[TRAJECTORY_FILE], solution,
+                            payload["folder"])
+
+
+def solve_point(task: dict[str, Any]) -> dict[str, Any]:
+    """Solve one task in a worker process; plain data in and out (see the module docstring).
+
+    A :class:`~jumpopt.errors.JumpoptError` raised by the planner (a point it cannot plan, such as
+    an unreachable posture) is returned as the outcome ``error`` with its message.
+    """
+    answer: dict[str, Any] = {"variant": task["variant"], "point": task["point"],
+                              "worker": {"host": socket.gethostname(), "pid": os.getpid()},
+                              "files": None, "row": {}, "limits": {}, "solve_time": None}
+    try:
+        problem = problem_from_data(task["problem"], f"point {task['point']}")
+        session = planner_session(problem.method)
+        warm = _warm_start(session, task.get("warm_start"))
+        start = time.perf_counter()
+        result = session.solve(problem, warm_start=warm)
+        answer["solve_time"] = time.perf_counter() - start
+    except JumpoptError as exc:
+        return {**answer, "outcome": "error", "reason": str(exc)}
+    limits = limit_usage(result)
+    outcome, reason = classify(result, limits)
+    files = {TRAJECTORY_FILE: result.trajectory.to_csv(), SUMMARY_FILE: json_text(result.summary()),
+             SOLUTION_FILE: json_text(result.solution) if result.solution is not None else None}
+    return {**answer, "outcome": outcome, "reason": reason, "limits": limits,
+            "row": result.flat_row(), "files": files}
+
+
+def worker_environment() -> dict[str, Any]:
+    """Where a worker runs and which jumpopt it imports (a check that spawn works)."""
+    import sys
+
+    import jumpopt
+
+    return {"pid": os.getpid(), "jumpopt": jumpopt.__file__, "modules": sorted(sys.modules)}
+
+
+# -- scheduling ---------------------------------------------------------------------------------
+@dataclass
+class _Chain:
+    """The tasks of one continuation chain, by position along the first axis."""
+
+    keys: dict[int, TaskKey]
+    pending: set[int]
+    running: set[int] = field(default_factory=set)
+    finished: set[int] = field(default_factory=set)
+    usable: set[int] = field(default_factory=set)
+    ready: set[int] = field(default_factory=set)      # pending, next to a finished position
+
+    def finish(self, position: int, usable: bool) -> None:
+        self.running.discard(position)
+        self.finished.add(position)
+        if usable:
+            self.usable.add(position)
+        self.ready.update(p for p in (position - 1, position + 1) if p in self.pending)
+
+    def take(self, position: int) -> TaskKey:
+        self.pending.discard(position)
+        self.ready.discard(position)
+        self.running.add(position)
+        return self.keys[position]
+
+    def seed(self) -> int:
+        """The pending position farthest from every finished or running one."""
+        occupied = sorted(self.finished | self.running)
+        return max(sorted(self.pending),
+                   key=lambda p: min(abs(p - o) for o in occupied) if occupied else -p)
+
+
+class ContinuationScheduler:
+    """Chooses the next task and its warm start (see the module docstring)."""
+
+    def __init__(self, sweep: Sweep, done: dict[TaskKey, PointRecord]):
+        self._where: dict[TaskKey, tuple[tuple[Any, ...], int]] = {}
+        self._chains: dict[tuple[Any, ...], _Chain] = {}
+        for key in sweep.tasks():
+            chain_key, position = sweep.chain(*key)
+            self._where[key] = (chain_key, position)
+            chain = self._chains.setdefault(chain_key, _Chain(keys={}, pending=set()))
+            chain.keys[position] = key
+            chain.pending.add(position)
+        for key in done:
+            chain_key, position = self._where[key]
+            self._chains[chain_key].pending.discard(position)
+        for key, record in done.items():
+            chain_key, position = self._where[key]
+            self._chains[chain_key].finish(position, record.outcome in USABLE)
+
+    def next_task(self) -> TaskKey | None:
+        """The task to start now, or None when nothing is pending."""
+        chains = [c for c in self._chains.values() if c.pending]
+        for chain in chains:
+            if chain.ready:
+                return chain.take(min(chain.ready))
+        for chain in chains:
+            if not chain.running and not chain.finished:
+                return chain.take(min(chain.pending))
+        return chains[0].take(chains[0].seed()) if chains else None
+
+    def warm_start(self, key: TaskKey) -> TaskKey | None:
+        """The nearest finished, successful task of ``key``'s chain (ties: the lower position)."""
+        chain_key, position = self._where[key]
+        chain = self._chains[chain_key]
+        if not chain.usable:
+            return None
+        nearest = min(sorted(chain.usable), key=lambda p: abs(p - position))
+        return chain.keys[nearest]
+
+    def finish(self, key: TaskKey, usable: bool) -> None:
+        chain_key, position = self._where[key]
+        self._chains[chain_key].finish(position, usable)
+
+    def retry(self, key: TaskKey) -> None:
+        """Put a running task back (its worker died before answering)."""
+        chain_key, position = self._where[key]
+        chain = self._chains[chain_key]
+        chain.running.discard(position)
+        chain.pending.add(position)
+        if {position - 1, position + 1} & chain.finished:
+            chain.ready.add(position)
+
+
+# -- the loop -----------------------------------------------------------------------------------
+def _task(sweep: Sweep, key: TaskKey, warm_files: dict[str, str | None] | None,
+          warm_folder: Path | None) -> dict[str, Any]:
+    variant, point = key
+    warm = None if warm_files is None else {"files": warm_files, "folder": str(warm_folder)}
+    return {"variant": variant, "point": point, "problem": sweep.problems[key].to_data(),
+            "warm_start": warm}
+
+
+class _RecentFiles:
+    """The result texts of the last few finished tasks, so that a neighbour's warm start does not
+    wait for them to reach the disk (older ones are read back from the folder)."""
+
+    def __init__(self, store: SweepStore, size: int):
+        self._store, self._size = store, size
+        self._files: collections.OrderedDict[TaskKey, dict[str, str | None]] = \
+            collections.OrderedDict()
+
+    def put(self, key: TaskKey, files: dict[str, str | None]) -> None:
+        self._files[key] = files
+        while len(self._files) > self._size:
+            self._files.popitem(last=False)
+
+    def get(self, key: TaskKey) -> dict[str, str | None]:
+        return self._files[key] if key in self._files else self._store.result_texts(*key)
+
+
+def _record(sweep: Sweep, answer: dict[str, Any], warm: TaskKey | None) -> PointRecord:
+    return PointRecord(variant=answer["variant"], point=answer["point"],
+                       values=sweep.values(answer["point"]), outcome=answer["outcome"],
+                       reason=answer["reason"], warm_start=warm[1] if warm else None,
+                       solve_time=answer["solve_time"], limits=answer["limits"],
+                       row=answer["row"], worker=answer["worker"])
+
+
+def _crash(sweep: Sweep, key: TaskKey, warm: TaskKey | None, error: BaseException) -> PointRecord:
+    text = "".join(traceback.format_exception_only(type(error), error)).strip()
+    detail = "".join(traceback.format_exception(type(error), error, error.__traceback__))
+    return PointRecord(variant=key[0], point=key[1], values=sweep.values(key[1]), outcome="crash",
+                       reason=text, warm_start=warm[1] if warm else None,
+                       worker={"traceback": detail})
+
+
+def run_tasks(sweep: Sweep, store: SweepStore, *, workers: int | None = None,
+              executor: str = "process", scheduler: str | None = None, warm_start: bool = True,
+              progress: bool = False) -> None:
+    """Run every task of ``sweep`` that ``store`` does not hold yet, saving each as it finishes.
+
+    A worker process that dies takes its running tasks with it: they are retried once in a new
+    pool, then recorded as ``crash``.
+    """
+    from tqdm import tqdm
+
+    total = len(sweep.tasks())
+    if len(store.done) == total:
+        return
+    scheduler_ = ContinuationScheduler(sweep, store.done)
+    bar = tqdm(total=total, initial=len(store.done), desc=sweep.name, unit="point",
+               disable=not progress, dynamic_ncols=True, smoothing=0.1)
+    failures = sum(r.outcome not in USABLE for r in store.done.values())
+    deaths: dict[TaskKey, int] = {}
+    with bar:
+        while True:
+            try:
+                with worker_pool(executor, workers, scheduler) as pool:
+                    failures = _drive(sweep, store, scheduler_, pool, warm_start, bar, failures)
+                return
+            except _PoolDied as died:
+                if died.completed == 0:
+                    raise JumpoptError(
+                        "a worker process died before finishing any point; the finished points "
+                        "are saved. In a script, call run_sweep under "
+                        "`if __name__ == '__main__':` (worker processes are spawned)") from None
+                for key in died.running:
+                    deaths[key] = deaths.get(key, 0) + 1
+                    if deaths[key] >= 2:
+                        store.save(_crash(sweep, key, None, RuntimeError(
+                            "the worker process died twice while solving this point")), {})
+                        scheduler_.finish(key, usable=False)
+                        failures += 1
+                        bar.update(1)
+                    else:
+                        scheduler_.retry(key)
+
+
+class _PoolDied(Exception):
+    """The process pool broke (a worker died); ``running`` were the tasks in flight and
+    ``completed`` the tasks the pool had finished before."""
+
+    def __init__(self, running: list[TaskKey], completed: int):
+        super().__init__(f"{len(running)} task(s) lost with a worker process")
+        self.running, self.completed = running, completed
+
+
+def _drive(sweep: Sweep, store: SweepStore, scheduler: ContinuationScheduler, pool: WorkerPool,
+           warm_start: bool, bar: Any, failures: int) -> int:
+    """Keep ``pool`` busy until every task is saved; returns the running count of failures.
+
+    Finished tasks are marked done and new ones dispatched before the finished ones are written,
+    so the workers compute while this process writes.
+    """
+    running: dict[concurrent.futures.Future, tuple[TaskKey, TaskKey | None]] = {}
+    recent = _RecentFiles(store, size=8 * pool.capacity)
+
+    def fill() -> None:
+        while len(running) < pool.capacity:
+            key = scheduler.next_task()
+            if key is None:
+                return
+            warm = scheduler.warm_start(key) if warm_start else None
+            task = _task(sweep, key, recent.get(warm) if warm else None,
+                         store.folder_of(*warm) if warm else None)
+            running[pool.submit(solve_point, task)] = (key, warm)
+
+    completed = 0
+    while True:
+        fill()
+        if not running:
+            return failures
+        finished, _ = concurrent.futures.wait(running, return_when=concurrent.futures.FIRST_COMPLETED)
+        arrived, lost = [], []
+        for future in finished:
+            key, warm = running.pop(future)
+            try:
+                answer = future.result()
+                record = _record(sweep, answer, warm)
+            except BrokenProcessPool:
+                lost.append(key)
+                continue
+            except Exception as error:       # noqa: BLE001 -- a bug or a solver crash in a worker:
+                record, answer = _crash(sweep, key, warm, error), {}   # recorded, retried later
+            scheduler.finish(key, record.outcome in USABLE)
+            if record.outcome in USABLE:
+                recent.put(key, answer["files"])
+            arrived.append((record, answer))
+        if not lost:
+            fill()
+        for record, answer in arrived:
+            store.save(record, answer)
+            completed += 1
+            failures += record.outcome not in USABLE
+            bar.update(1)
+            bar.set_postfix(failed=failures, refresh=False)
+        if lost:
+            raise _PoolDied([*lost, *(k for k, _ in running.values())], completed)
