@@ -28,6 +28,7 @@ from .metrics import (
     evaluate_samples,
     flight_summary,
     summarize,
+    threshold_crossings,
     touchdown_summary,
 )
 from .problem import JumpProblem
@@ -282,7 +283,9 @@ def plan_heuristic(problem: JumpProblem) -> PlanResult:
         t_probe = np.array([plan.takeoff_time * PAPER_MARGIN_FRACTION])
         probe = evaluate_samples(model, phi, t_probe, *plan.states(t_probe))
     trajectory = evaluate_samples(model, phi, t, q, qd, qdd)
-    metrics = summarize(model, phi, trajectory, problem.metrics, probe=probe)
+    crossings = (None if problem.evaluation.mode == "paper" else
+                 threshold_crossings(model, phi, plan.states, trajectory, problem.metrics))
+    metrics = summarize(model, phi, trajectory, problem.metrics, probe=probe, crossings=crossings)
     landing = paper_landing_estimate(model, phi, q[-1], qd[-1], trajectory.com_velocity[-1])
     phases = None
     if "flight" in problem.phases:

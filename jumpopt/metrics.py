@@ -206,19 +206,29 @@ def takeoff_landing(model: LegModel, phi: float, trajectory: Trajectory) -> Land
 
 
 def summarize(model: LegModel, phi: float, trajectory: Trajectory, settings: MetricSettings,
-              probe: Trajectory | None = None, landing: Landing | None = None) -> Metrics:
+              probe: Trajectory | None = None, landing: Landing | None = None,
+              crossings: Trajectory | None = None) -> Metrics:
     """The push-off and landing metrics of ``trajectory`` (its last sample is the take-off instant).
 
     ``probe``: the plan evaluated at t_to·(1 − 1/29) for the paper-style margin (optional).
     ``landing``: the paper's landing estimate of the take-off sample; computed here when not given.
+    ``crossings``: the plan evaluated where its normal force crosses the threshold
+    (:func:`threshold_crossings`); the ZMP margin and the friction ratio include them, since the
+    ZMP runs away steeply as the force falls and its extreme lies at the crossing itself.
     """
     if landing is None:
         landing = takeoff_landing(model, phi, trajectory)
     weight = model.total_mass * model.gravity
     loaded = trajectory.grf_normal >= settings.zmp_force_threshold * weight
+    zmp, normal, tangential = (trajectory.zmp_y[loaded], trajectory.grf_normal[loaded],
+                               trajectory.grf_tangential[loaded])
+    if crossings is not None:
+        zmp = np.concatenate([zmp, crossings.zmp_y])
+        normal = np.concatenate([normal, crossings.grf_normal])
+        tangential = np.concatenate([tangential, crossings.grf_tangential])
     heel_y, toe_y = model.support_interval(phi)
-    margin = support_margin(trajectory.zmp_y[loaded], heel_y, toe_y)
-    friction = np.abs(trajectory.grf_tangential[loaded]) / trajectory.grf_normal[loaded]
+    margin = support_margin(zmp, heel_y, toe_y)
+    friction = np.abs(tangential) / normal
     exit_time, exit_ratio = zmp_exit(trajectory, heel_y, toe_y, weight)
     return Metrics(
         takeoff_time=float(trajectory.t[-1]),
@@ -352,20 +362,47 @@ def evaluate_dense(model: LegModel, phi: float, motion: Motion, instants: np.nda
     return evaluate_samples(model, phi, instants, *motion(instants))
 
 
+def threshold_crossings(model: LegModel, phi: float, motion: Motion, trajectory: Trajectory,
+                        settings: MetricSettings) -> Trajectory | None:
+    """The plan's continuous ``motion`` evaluated where the normal force of ``trajectory``'s samples
+    crosses ``settings.zmp_force_threshold``·M·g (loaded side, by bisection); None if it never does."""
+    force = settings.zmp_force_threshold * model.total_mass * model.gravity
+    instants = _force_crossings(model, phi, motion, trajectory, force)
+    if instants.size == 0:
+        return None
+    return evaluate_samples(model, phi, instants, *motion(instants))
+
+
 def _force_crossings(model: LegModel, phi: float, motion: Motion, dense: Trajectory,
                      force: float, iterations: int = 60) -> np.ndarray:
     """Instants where the motion's normal force crosses ``force`` [N]: for each dense interval
-    whose ends lie on both sides, the end of a bisection on the side N ≥ ``force``."""
+    whose ends lie on both sides, a bracketing root search (Illinois regula falsi: the bracket
+    shrinks to 1e-12 of the interval in a few steps on the smooth N(t)), returning the bracket's
+    end on the side N ≥ ``force``."""
     loaded = dense.grf_normal >= force
     change = np.flatnonzero(loaded[1:] != loaded[:-1])
     if change.size == 0:
         return np.empty(0)
     inside = np.where(loaded[change], dense.t[change], dense.t[change + 1])
     outside = np.where(loaded[change], dense.t[change + 1], dense.t[change])
+    f_in = np.where(loaded[change], dense.grf_normal[change], dense.grf_normal[change + 1]) - force
+    f_out = np.where(loaded[change], dense.grf_normal[change + 1],
+                     dense.grf_normal[change]) - force
+    tolerance = 1e-12 * np.abs(outside - inside)
+    side = np.zeros(change.size)           # which end stayed twice in a row (Illinois halving)
     for _ in range(iterations):
-        middle = 0.5 * (inside + outside)
-        above = evaluate_samples(model, phi, middle, *motion(middle)).grf_normal >= force
-        inside, outside = np.where(above, middle, inside), np.where(above, outside, middle)
+        if np.all(np.abs(outside - inside) <= tolerance):
+            break
+        trial = outside - f_out * (outside - inside) / (f_out - f_in)
+        trial = np.where(np.isfinite(trial) & (np.minimum(inside, outside) < trial)
+                         & (trial < np.maximum(inside, outside)), trial, 0.5 * (inside + outside))
+        value = evaluate_samples(model, phi, trial, *motion(trial)).grf_normal - force
+        above = value >= 0.0
+        f_out = np.where(above & (side > 0), 0.5 * f_out, f_out)
+        f_in = np.where(~above & (side < 0), 0.5 * f_in, f_in)
+        side = np.where(above, 1.0, -1.0)
+        inside, f_in = np.where(above, trial, inside), np.where(above, value, f_in)
+        outside, f_out = np.where(above, outside, trial), np.where(above, f_out, value)
     return inside
 
 
@@ -458,4 +495,4 @@ __all__ = ["DENSE_SAMPLES", "JOINTS", "JointValues", "Metrics", "Motion", "dense
            "evaluate_dense", "evaluate_flight_samples", "evaluate_samples", "flight_summary",
            "integrate", "interpolate_samples", "landing_summary", "on_landed_foot", "paper_margin",
            "sampled_motion", "signed_peak", "summarize", "support_margin", "takeoff_landing",
-           "touchdown_summary", "zmp_exit"]
+           "threshold_crossings", "touchdown_summary", "zmp_exit"]

@@ -27,7 +27,7 @@ from .fulljump import JumpNLP
 from .heuristic import HeuristicPlan, backward_differences
 from .interpolation import dense_states
 from .jit import CompilerUnavailable, compiled_solver
-from .metrics import PAPER_MARGIN_FRACTION, evaluate_samples, summarize
+from .metrics import PAPER_MARGIN_FRACTION, evaluate_samples, summarize, threshold_crossings
 from .phased import assemble, crouch_posture, phase_bounds, phase_guess, phase_parameters
 from .problem import JumpProblem
 from .result import PlanResult
@@ -479,7 +479,12 @@ def build_result(problem: JumpProblem, model: LegModel, nlp: CollocationNLP,
         t_probe = np.array([duration * PAPER_MARGIN_FRACTION])
         probe = evaluate_samples(model, phi, t_probe, *dense_states(nlp, values, knots, t_probe))
     trajectory = evaluate_samples(model, phi, t, q, qd, qdd)
-    metrics = summarize(model, phi, trajectory, problem.metrics, probe=probe)
+    crossings = None
+    if problem.evaluation.mode != "paper":
+        def motion(instants):
+            return dense_states(nlp, values, knots, instants)
+        crossings = threshold_crossings(model, phi, motion, trajectory, problem.metrics)
+    metrics = summarize(model, phi, trajectory, problem.metrics, probe=probe, crossings=crossings)
     try:
         landing = paper_landing_estimate(model, phi, q[-1], qd[-1], trajectory.com_velocity[-1])
     except ProblemError:

@@ -18,7 +18,7 @@ from jumpopt.compare import HEADLINE, Comparison, compare, parse_variant, select
 from jumpopt.errors import ProblemError, ResultError
 from jumpopt.heuristic import plan_heuristic
 from jumpopt.judge import judge
-from jumpopt.metrics import evaluate_samples
+from jumpopt.metrics import evaluate_samples, summarize
 from jumpopt.result import PlanResult
 from jumpopt.variants import STANDARD_VARIANTS, PlanVariant
 
@@ -55,11 +55,15 @@ def test_a_solved_result_judges_the_same_from_its_folder(tmp_path):
     assert judge(result, SAMPLES).details["judged"]["dense_samples"] == SAMPLES
 
 
-def test_judging_reads_the_plan_between_its_samples(comparison):
-    """The judged metrics differ from the planner's 201-sample ones where the grid matters."""
+def test_judging_reads_the_plan_between_its_samples(comparison, model):
+    """The 201 samples alone read the margin 27 mm too kindly; the planner's own metrics (which add
+    the force-threshold crossing of its continuous motion) and the judged ones agree."""
     planned = plan_heuristic(comparison.result("heuristic").problem)
     judged = comparison.result("heuristic").metrics
-    assert judged.zmp_margin < planned.metrics.zmp_margin - 0.02        # −28 mm against −0.7 mm
+    samples_only = summarize(model, planned.problem.tilt, planned.trajectory,
+                             planned.problem.metrics)
+    assert judged.zmp_margin < samples_only.zmp_margin - 0.02          # −28 mm against −0.7 mm
+    assert judged.zmp_margin == pytest.approx(planned.metrics.zmp_margin, abs=1e-9)
     assert judged.max_abs_torque.ankle == pytest.approx(planned.metrics.max_abs_torque.ankle, rel=1e-5)
     assert judged.momentum_takeoff == planned.metrics.momentum_takeoff
 

@@ -102,10 +102,12 @@ def test_dense_margin_is_read_where_the_force_reaches_the_threshold(model):
     metrics = summarize(model, 0.0, dense, result.problem.metrics)
     assert metrics.zmp_margin == pytest.approx(-at_threshold.zmp_y[0], abs=1e-9)
     assert metrics.zmp_margin == pytest.approx(-0.03419, abs=5e-6)
-    assert result.metrics.zmp_margin > -0.004     # the 201-sample grid misses the last 2.5 ms
+    samples_only = summarize(model, 0.0, result.trajectory, result.problem.metrics)
+    assert samples_only.zmp_margin > -0.004       # the 201-sample grid alone misses the last 2.5 ms
+    assert result.metrics.zmp_margin == pytest.approx(metrics.zmp_margin, abs=1e-9)   # the planner
 
 
-def test_a_zmp_excursion_between_knots_is_flagged():
+def test_a_zmp_excursion_between_knots_is_flagged(model):
     """The heuristic planned on 50 knots: at every knot with N ≥ 0.1·M·g the ZMP is 22 mm inside
     the sole, but between the last loaded knots it leaves the sole by 34 mm, and the judge (the
     plan's continuous motion on the dense grid) reports that whatever the planner's sampling."""
@@ -113,8 +115,10 @@ def test_a_zmp_excursion_between_knots_is_flagged():
     for samples in (50, 201, 1001):
         result = plan_heuristic(make_problem(evaluation={"samples": samples}))
         judged.append(judge(result).metrics.zmp_margin)
-        if samples == 50:
-            assert result.metrics.zmp_margin > 0.02          # the knots see nothing wrong
+        if samples == 50:                                    # the knots alone see nothing wrong
+            knots_only = summarize(model, 0.0, result.trajectory, result.problem.metrics)
+            assert knots_only.zmp_margin > 0.02
+        assert result.metrics.zmp_margin == pytest.approx(judged[-1], abs=1e-9)   # nor the planner
     assert judged[0] < -0.034
     assert judged == pytest.approx([judged[0]] * 3, abs=1e-9)
 
