@@ -21,7 +21,7 @@ leaves this module: the result is plain arrays and numbers.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -224,6 +224,13 @@ class FlightReference:
     @classmethod
     def build(cls, result: PlanResult, mode: str) -> FlightReference:
         landing = result.landing
+        trajectory = result.trajectory
+        if trajectory.phase is not None and "flight" in trajectory.phase:
+            # a whole-jump plan: its flight is played back like its push-off (feed-forward and
+            # PD, :func:`playback_view`); after its touchdown the leg holds the touchdown posture
+            touchdown = (result.phases or {}).get("flight", {}).get("touchdown", {})
+            return cls("hold", trajectory.select("flight").q[-1], 0.0, 1.0,
+                       float(touchdown.get("attitude_error", 0.0)))
         if landing is None:
             return cls("hold", result.trajectory.q[-1], 0.0, 1.0, 0.0)
         beta = landing.rotation
@@ -339,7 +346,8 @@ def run_simulation(result: PlanResult, settings: SimulationSettings) -> RawRun:
     options = MjcfOptions(tilt=problem.tilt, friction=friction, base="planar",
                           timestep=settings.timestep, contact=settings.contact)
     leg = _Leg(mujoco, problem.robot, options)
-    plan = PlanReference.build(result, _time_grid(result, settings))
+    played = playback_view(result)
+    plan = PlanReference.build(played, _time_grid(played, settings))
     flight = FlightReference.build(result, settings.flight)
     model, data, t = leg.model, leg.data, plan.t
     data.qpos[leg.qpos_joints] = plan.q[0]
@@ -400,6 +408,20 @@ def simulate_result(result: PlanResult, settings: SimulationSettings | None = No
     if robot is not None:
         check_robot(result, robot)
     return build_report(result, run_simulation(result, settings), settings)
+
+
+def playback_view(result: PlanResult) -> PlanResult:
+    """The plan with its trajectory cut to what is played back with feed-forward torques: the
+    push-off and, for a whole-jump plan, its flight (the landing is not played back); a plan
+    without phases is returned as it is."""
+    trajectory = result.trajectory
+    if trajectory.phase is None:
+        return result
+    keep = np.array([phase in ("pushoff", "flight") for phase in trajectory.phase])
+    fields = {name: (value[keep] if isinstance(value, np.ndarray) else value)
+              for name, value in trajectory.__dict__.items()}
+    fields["phase"] = tuple(p for p, k in zip(trajectory.phase, keep, strict=True) if k)
+    return replace(result, trajectory=type(trajectory)(**fields))
 
 
 def simulate_folder(folder: str | Path, settings: SimulationSettings | None = None,

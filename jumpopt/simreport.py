@@ -339,7 +339,7 @@ def build_report(result: PlanResult, raw: RawRun, settings: SimulationSettings) 
     ratio = np.abs(tangential[pushoff][loaded]) / normal[pushoff][loaded]
 
     v_plan = dict(metrics.takeoff_velocity)
-    plan_height = float(result.trajectory.com[-1, 0])
+    plan_height = float(result.trajectory.select("pushoff").com[-1, 0])   # at the planned take-off
     rise_plan = max(v_plan["x"], 0.0) ** 2 / (2.0 * g)
     expected_pitch = raw.flight.expected_pitch
     takeoff = flight = None
