@@ -137,7 +137,8 @@ def _compare(args: argparse.Namespace) -> int:
         raise ProblemError(f"--samples: the dense grid needs at least 2 instants, got {samples}")
     names = [n.strip() for n in args.variants.split(",")] if args.variants else None
     variants = select_variants(names) + tuple(parse_variant(text) for text in args.variant)
-    comparison = compare(load_problem(Path(args.problem)), variants, samples=samples)
+    comparison = compare(load_problem(Path(args.problem)), variants, samples=samples,
+                         simulate=args.simulate)
     comparison.write(args.out, figures=not args.no_figures)
     failed = []
     for name, result in comparison.plans.items():
@@ -147,6 +148,10 @@ def _compare(args: argparse.Namespace) -> int:
               f"{1e3 * m.zmp_margin:+.2f} mm; L(t_to) {m.momentum_takeoff:+.5f} kg·m²/s")
         if not result.success:
             failed.append(f"{name}: {result.message or result.status}")
+        if name in comparison.simulations:
+            report = comparison.simulations[name]
+            print(f"    MuJoCo: {'pass' if report.passed else 'fail'} (" + ", ".join(
+                f"{c.name} {'ok' if c.passed else 'FAIL'}" for c in report.checks) + ")")
     print(f"written to {args.out} (comparison.md, comparison.csv, comparison.json, figures, plans/)")
     for line in failed:
         print(f"jumpopt: plan failed: {line}", file=sys.stderr)
@@ -224,6 +229,11 @@ def build_parser() -> argparse.ArgumentParser:
     comparison.add_argument("--samples", type=int, default=None,
                             help="uniform instants of the dense grid every plan is judged on "
                             "(default 2001, jumpopt.metrics.DENSE_SAMPLES)")
+    comparison.add_argument("--simulate", dest="simulate", action="store_true", default=None,
+                            help="play every plan back in MuJoCo (default: when the sim extra is "
+                            "installed)")
+    comparison.add_argument("--no-simulate", dest="simulate", action="store_false",
+                            help="skip the simulation")
     comparison.add_argument("--no-figures", action="store_true", help="write the tables only")
     comparison.set_defaults(run=_compare)
 

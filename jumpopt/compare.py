@@ -24,7 +24,7 @@ import csv
 import io
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
@@ -44,6 +44,7 @@ from .variants import STANDARD_VARIANTS, PlanVariant
 COMPARISON_FILE = "comparison.json"
 TABLE_FILE = "comparison.csv"
 REPORT_FILE = "comparison.md"
+SIMULATION_FOLDER = "simulation"
 PLANS_FOLDER = "plans"
 
 
@@ -109,6 +110,7 @@ class Comparison:
     results: tuple[PlanResult, ...]
     baseline: str
     dense_samples: int = DENSE_SAMPLES
+    simulations: dict[str, Any] = field(default_factory=dict)   # name → SimulationReport
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -175,6 +177,9 @@ class Comparison:
         folder.mkdir(parents=True, exist_ok=True)
         for name, result in self.plans.items():
             result.write(folder / PLANS_FOLDER / name)
+            if name in self.simulations:        # MuJoCo's verdicts and overlay figure
+                self.simulations[name].write(folder / PLANS_FOLDER / name / SIMULATION_FOLDER,
+                                             figure=figures)
         write_text(folder / TABLE_FILE, self.to_csv())
         write_text(folder / REPORT_FILE, self.to_markdown())
         if figures:
@@ -208,13 +213,16 @@ class Comparison:
 
 
 def compare(problem: JumpProblem, variants: tuple[PlanVariant, ...] = STANDARD_VARIANTS,
-            baseline: str | None = None, samples: int = DENSE_SAMPLES) -> Comparison:
+            baseline: str | None = None, samples: int = DENSE_SAMPLES,
+            simulate: bool | None = None) -> Comparison:
     """Plan ``problem`` with each variant and judge every plan on one dense grid.
 
     One planner session per method is shared by the variants that use it. ``baseline`` names the
     variant the gains are relative to (default ``heuristic`` when there is one, else the first).
     A planner that fails returns a result with ``success`` False, which is compared like any
-    other; bad input raises :class:`ProblemError`.
+    other; bad input raises :class:`ProblemError`. ``simulate``: play every successful plan back in
+    MuJoCo (:func:`jumpopt.sim.simulate_result`); None (default) does so when the ``sim`` extra is
+    installed, True insists (a clear error without it), False skips it.
     """
     names = [v.name for v in variants]
     if not names:
@@ -233,8 +241,26 @@ def compare(problem: JumpProblem, variants: tuple[PlanVariant, ...] = STANDARD_V
         if planned.method not in sessions:
             sessions[planned.method] = make_planner(planned.method)
         results.append(judge(sessions[planned.method].solve(planned), samples))
+    simulations = {}
+    if simulate is not False and _simulator_available(required=bool(simulate)):
+        from .sim import simulate_result
+
+        simulations = {v.name: simulate_result(r) for v, r in zip(variants, results, strict=True)
+                       if r.success}
     return Comparison(problem=problem, variants=tuple(variants), results=tuple(results),
-                      baseline=baseline, dense_samples=samples)
+                      baseline=baseline, dense_samples=samples, simulations=simulations)
+
+
+def _simulator_available(required: bool) -> bool:
+    from .sim import import_mujoco
+
+    try:
+        import_mujoco()
+    except ImportError:
+        if required:
+            raise
+        return False
+    return True
 
 
 def parse_variant(text: str) -> PlanVariant:
@@ -341,6 +367,12 @@ def _markdown(comparison: Comparison) -> str:
                  "take-off state. The sole tilt with the joints held equals β there (a rigid body); "
                  "with eq. 39's ankle correction (θ3 + β, sign corrected) what remains is the "
                  "foot's reaction, which the paper neglects. See docs/comparison.md.")
+    if comparison.simulations:
+        lines += ["", "## In MuJoCo (`plans/NAME/simulation/`)", "",
+                  "| plan | verdict | failed checks |", "|---|---|---|"]
+        for name, report in comparison.simulations.items():
+            failed = ", ".join(c.name for c in report.checks if not c.passed) or "none"
+            lines.append(f"| {name} | {'pass' if report.passed else 'fail'} | {failed} |")
     return "\n".join(lines) + "\n"
 
 

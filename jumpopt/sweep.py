@@ -89,6 +89,7 @@ class SweepSpec(StrictModel):
     combine: Literal["product", "zip"] = "product"
     axes: Annotated[list[AxisSpec], Field(min_length=1)]
     variants: list[Any] | None = None
+    simulate: bool = False
 
     @field_validator("base")
     @classmethod
@@ -133,6 +134,7 @@ class Sweep:
     variants: tuple[PlanVariant, ...]
     positions: tuple[tuple[int, ...], ...]
     problems: dict[tuple[str, int], JumpProblem]
+    simulate: bool = False
 
     @property
     def point_count(self) -> int:
@@ -171,6 +173,7 @@ class Sweep:
                 "axes": [{"field": a.field, "values": list(a.values), "angle": a.angle}
                          for a in self.axes],
                 "variants": [v.model_dump(mode="json") for v in self.variants],
+                "simulate": self.simulate,
                 "points": self.point_count, "digest": self.digest(),
                 "base_problem": self.base.to_data()}
 
@@ -359,7 +362,7 @@ def sweep_from_data(data: Any, source: str = "sweep", base_dir: Path | None = No
                 raise ProblemError(f"{source}: point {index} ({described}): {exc}") from None
     return Sweep(name=spec.name or Path(source).stem, source=source, base=base,
                  combine=spec.combine, axes=axes, variants=variants, positions=tuple(positions),
-                 problems=problems)
+                 problems=problems, simulate=spec.simulate)
 
 
 def load_sweep(path: str | Path) -> Sweep:

@@ -43,6 +43,7 @@ from .fileio import json_text
 from .planners import FunctionPlanner, Planner, make_planner
 from .problem import problem_from_data
 from .result import SOLUTION_FILE, SUMMARY_FILE, TRAJECTORY_FILE, PlanResult
+from .simreport import SIMULATION_FILE
 from .sweep import Sweep
 from .sweep_pools import WorkerPool, worker_pool
 from .sweep_store import USABLE, PointRecord, SweepStore
@@ -150,8 +151,15 @@ def solve_point(task: dict[str, Any]) -> dict[str, Any]:
     outcome, reason = classify(result, limits)
     files = {TRAJECTORY_FILE: result.trajectory.to_csv(), SUMMARY_FILE: json_text(result.summary()),
              SOLUTION_FILE: json_text(result.solution) if result.solution is not None else None}
+    row = result.flat_row()
+    if task.get("simulate") and result.success:
+        from .sim import simulate_result  # the optional ``sim`` extra, on the worker
+
+        report = simulate_result(result)
+        row.update(report.flat_row())
+        files[SIMULATION_FILE] = json_text(report.to_dict())
     return {**answer, "outcome": outcome, "reason": reason, "limits": limits,
-            "row": result.flat_row(), "files": files}
+            "row": row, "files": files}
 
 
 def worker_environment() -> dict[str, Any]:
@@ -254,7 +262,7 @@ def _task(sweep: Sweep, key: TaskKey, warm_files: dict[str, str | None] | None,
     variant, point = key
     warm = None if warm_files is None else {"files": warm_files, "folder": str(warm_folder)}
     return {"variant": variant, "point": point, "problem": sweep.problems[key].to_data(),
-            "warm_start": warm}
+            "warm_start": warm, "simulate": sweep.simulate}
 
 
 class _RecentFiles:

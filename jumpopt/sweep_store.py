@@ -34,6 +34,7 @@ from . import __version__
 from .errors import ProblemError, ResultError
 from .fileio import write_json, write_text
 from .result import SOLUTION_FILE, SUMMARY_FILE, TRAJECTORY_FILE, PlanResult
+from .simreport import SIMULATION_FILE
 from .sweep import Sweep
 
 MANIFEST_FILE = "sweep.json"
@@ -259,7 +260,7 @@ class SweepStore:
         where = self.folder_of(record.variant, record.point)
         where.mkdir(parents=True, exist_ok=True)
         files = answer.get("files") or {}
-        for name in (TRAJECTORY_FILE, SOLUTION_FILE, SUMMARY_FILE):
+        for name in (TRAJECTORY_FILE, SOLUTION_FILE, SIMULATION_FILE, SUMMARY_FILE):
             if files.get(name) is not None:
                 write_text(where / name, files[name])
         write_json(where / RECORD_FILE, record.to_data())

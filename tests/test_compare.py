@@ -220,3 +220,17 @@ def test_cli_plot_names_a_bad_result_file(tmp_path, capsys, damage, message):
     assert code == 2 and err.startswith("jumpopt: error: ") and err.count("\n") == 1
     assert re.search(message, err), err
     assert not (tmp_path / "figures").exists()
+
+
+def test_compare_simulates_every_plan_when_mujoco_is_installed(tmp_path):
+    pytest.importorskip("mujoco")
+    comparison = compare(make_problem(), select_variants(["heuristic"]), samples=201,
+                         simulate=True)
+    report = comparison.simulations["heuristic"]
+    assert report.check("takeoff_time").passed and report.check("no_slip").passed
+    folder = comparison.write(tmp_path / "cmp", figures=True)
+    assert (folder / "plans" / "heuristic" / "simulation" / "simulation.json").is_file()
+    assert (folder / "plans" / "heuristic" / "simulation" / "simulation.png").stat().st_size > 0
+    assert "## In MuJoCo" in (folder / "comparison.md").read_text()
+    skipped = compare(make_problem(), select_variants(["heuristic"]), samples=201, simulate=False)
+    assert skipped.simulations == {}

@@ -456,3 +456,15 @@ def test_table_report_and_figures(local_run):
         "feasibility.png", "margin_momentum.png", "peak_torque.png"]
     manifest = json.loads((out / "sweep.json").read_text())
     assert manifest["digest"] == sweep.digest() and manifest["points"] == 8
+
+
+def test_a_sweep_can_simulate_every_point(tmp_path):
+    pytest.importorskip("mujoco")
+    sweep = sweep_from_data(sweep_data([{"field": "tilt", "values": [0.0, 0.1]}],
+                                       variants=["heuristic"], simulate=True), "simulated.yaml")
+    result = run_sweep(sweep, tmp_path / "out", workers=1)
+    assert result.counts() == {"ok": 2}
+    rows = table(tmp_path / "out")
+    assert all(row["sim.check.takeoff_time"] == "True" for row in rows)
+    assert all(float(row["sim.takeoff_time"]) > 0 for row in rows)
+    assert (tmp_path / "out" / "points" / "heuristic" / "0001" / "simulation.json").is_file()
