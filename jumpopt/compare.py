@@ -268,7 +268,7 @@ def parse_variant(text: str) -> PlanVariant:
     ``optimized_peak:method=collocation,collocation.objective=peak_torque``."""
     name, _, assignments = text.partition(":")
     overrides: dict[str, Any] = {}
-    for assignment in filter(None, (a.strip() for a in assignments.split(","))):
+    for assignment in filter(None, (a.strip() for a in _split_top_level(assignments))):
         path, equals, value = assignment.partition("=")
         if not equals or not path.strip():
             raise ProblemError(f"variant {text!r}: {assignment!r} is not of the form path=value")
@@ -279,6 +279,21 @@ def parse_variant(text: str) -> PlanVariant:
     if not name.strip():
         raise ProblemError(f"variant {text!r}: needs a name before ':'")
     return PlanVariant(name=name.strip(), overrides=overrides)
+
+
+def _split_top_level(text: str) -> list[str]:
+    """``text`` split at the commas outside brackets (so list values such as
+    ``phases=[pushoff,flight,landing]`` stay whole)."""
+    parts, depth, current = [], 0, []
+    for char in text:
+        depth += {"[": 1, "{": 1, "]": -1, "}": -1}.get(char, 0)
+        if char == "," and depth == 0:
+            parts.append("".join(current))
+            current = []
+        else:
+            current.append(char)
+    parts.append("".join(current))
+    return parts
 
 
 def select_variants(names: list[str] | None) -> tuple[PlanVariant, ...]:
@@ -367,6 +382,16 @@ def _markdown(comparison: Comparison) -> str:
                  "take-off state. The sole tilt with the joints held equals β there (a rigid body); "
                  "with eq. 39's ankle correction (θ3 + β, sign corrected) what remains is the "
                  "foot's reaction, which the paper neglects. See docs/comparison.md.")
+    flying = {name: r.phases for name, r in comparison.plans.items()
+              if r.phases and "flight" in r.phases}
+    if flying:
+        lines += ["", "## The whole jump (`phases`)", "",
+                  "| plan | flight [ms] | touchdown attitude [deg] | first contact | CoG inside the "
+                  "landed foot by [mm] | impact impulse normal [N·s] | landing peak \\|τ\\| "
+                  "ankle / knee / hip [N·m] | landing ZMP margin [mm] |",
+                  "|---|---:|---:|---|---:|---:|---|---:|"]
+        for name, phases in flying.items():
+            lines.append(_whole_jump_row(name, phases))
     if comparison.simulations:
         lines += ["", "## In MuJoCo (`plans/NAME/simulation/`)", "",
                   "| plan | verdict | failed checks |", "|---|---|---|"]
@@ -374,6 +399,20 @@ def _markdown(comparison: Comparison) -> str:
             failed = ", ".join(c.name for c in report.checks if not c.passed) or "none"
             lines.append(f"| {name} | {'pass' if report.passed else 'fail'} | {failed} |")
     return "\n".join(lines) + "\n"
+
+
+def _whole_jump_row(name: str, phases: dict[str, Any]) -> str:
+    """One row of comparison.md's whole-jump table."""
+    touchdown = phases["flight"]["touchdown"]
+    impulse = touchdown.get("impact_impulse", {}).get("normal")
+    landing = phases.get("landing")
+    peaks = " / ".join(f"{v:.3f}" for v in landing["max_abs_torque"].values()) if landing else "—"
+    margin = f"{1e3 * landing['zmp_margin']:.1f}" if landing else "—"
+    cells = [name, f"{1e3 * phases['flight']['duration']:.1f}",
+             f"{math.degrees(touchdown['attitude_error']):+.3f}", touchdown["first_contact"],
+             f"{1e3 * touchdown['cog_margin']:.1f}",
+             "—" if impulse is None else f"{impulse:.3f}", peaks, margin]
+    return "| " + " | ".join(cells) + " |"
 
 
 def _yes(value: Any) -> str:

@@ -20,13 +20,13 @@ The continuous motion of a plan is the planner's own:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
 from .errors import ProblemError, ResultError
 from .heuristic import HeuristicPlan
-from .interpolation import dense_states
+from .interpolation import trapezoidal_states
 from .metrics import (
     DENSE_SAMPLES,
     Motion,
@@ -41,22 +41,11 @@ from .robot import leg_model
 from .trajectory import Trajectory
 
 
-@dataclass(frozen=True)
-class _KnotCount:
-    knots: int
-
-
-@dataclass(frozen=True)
-class _TrapezoidalKnots:
-    """What :func:`jumpopt.interpolation.dense_states` reads of a trapezoidal collocation NLP."""
-
-    structure: _KnotCount
-    hermite: bool = False
-
-
 def plan_motion(result: PlanResult) -> tuple[str, Motion]:
-    """The plan's continuous motion (see the module docstring) and the name of its source."""
-    duration = float(result.trajectory.t[-1])
+    """The plan's continuous push-off motion (see the module docstring) and the name of its
+    source (a whole-jump plan is judged on its push-off, the phase these metrics describe)."""
+    pushoff = result.trajectory.select("pushoff")
+    duration = float(pushoff.t[-1])
     if result.method == "heuristic":
         plan = HeuristicPlan.build(result.problem)
         if abs(plan.takeoff_time - duration) > 1e-9 * duration:
@@ -73,22 +62,18 @@ def plan_motion(result: PlanResult) -> tuple[str, Motion]:
             f"{result.problem.name or 'problem'}: evaluation.mode: 'paper' samples joint rates by "
             "backward differences, which are not the derivatives of the sampled angles; judging a "
             f"{result.method} plan between its samples needs evaluation.mode: exact")
-    return "samples", sampled_motion(result.trajectory)
+    return "samples", sampled_motion(pushoff)
 
 
 def _trapezoidal_motion(knots: dict[str, list]) -> Motion:
     try:
         t = np.asarray(knots["t"], dtype=float)
-        values = {"q": np.asarray(knots["q"], dtype=float).T,
-                  "qd": np.asarray(knots["qd"], dtype=float).T,
-                  "duration": np.array([[t[-1]]])}
-        accelerations = {"qdd": np.asarray(knots["qdd"], dtype=float).T}
+        q, qd, qdd = (np.asarray(knots[name], dtype=float).T for name in ("q", "qd", "qdd"))
     except (KeyError, TypeError, ValueError) as exc:
         raise ResultError(f"details.knots: malformed collocation knots ({exc})") from None
-    layout = _TrapezoidalKnots(structure=_KnotCount(knots=t.shape[0]))
 
     def motion(instants: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return dense_states(layout, values, accelerations, instants)
+        return trapezoidal_states(q, qd, qdd, float(t[-1]), instants)
 
     return motion
 
@@ -100,7 +85,7 @@ def dense_motion(result: PlanResult, samples: int = DENSE_SAMPLES,
         motion = plan_motion(result)[1]
     problem = result.problem
     model = leg_model(problem.robot)
-    instants = dense_instants(result.trajectory.t, samples)
+    instants = dense_instants(result.trajectory.select("pushoff").t, samples)
     return evaluate_dense(model, problem.tilt, motion, instants, problem.metrics)
 
 

@@ -450,6 +450,41 @@ def write_animation(plans: Sequence[PlottedPlan], target: str | Path, frame_step
     return target
 
 
+def whole_jump_figure(plans: Sequence[PlottedPlan]) -> Figure | None:
+    """For plans with a flight phase: the sole's attitude against the plane, toe and heel heights
+    above it, and the CoM height, over push-off, flight (and landing); None when no plan flies."""
+    flying = [p for p in plans if p.result.trajectory.phase is not None
+              and "flight" in p.result.trajectory.phase]
+    if not flying:
+        return None
+    figure = new_figure(13.0, 3.6)
+    attitude, heights, com = figure.subplots(1, 3)
+    for plan in flying:
+        tr = plan.result.trajectory
+        t, foot = _ms(tr.t), tr.foot
+        normal = np.array([math.cos(plan.phi), -math.sin(plan.phi)])
+        heel = foot[:, :2] + plan.model.foot_length * np.column_stack(
+            [np.cos(foot[:, 2]), np.sin(foot[:, 2])])
+        attitude.plot(t, np.degrees(foot[:, 2] + plan.phi + math.pi / 2), **plan.line())
+        heights.plot(t, 1e3 * (foot[:, :2] @ normal), **plan.line())
+        heights.plot(t, 1e3 * (heel @ normal), color=plan.color, linestyle=":", linewidth=1.0)
+        com.plot(t, 1e3 * (tr.com @ normal), **plan.line())
+        touchdown = plan.result.phases["flight"]["touchdown"]
+        attitude.annotate(f"{math.degrees(touchdown['attitude_error']):+.2f}°",
+                          (t[np.flatnonzero(np.array(tr.phase) == "flight")[-1]], 0.0),
+                          color=plan.color, fontsize=8)
+    attitude.set(title="sole against the plane (touchdown marked)", xlabel="t [ms]",
+                 ylabel="attitude [deg], toe down > 0")
+    heights.set(title="toe (solid) and heel (dotted) above the plane", xlabel="t [ms]",
+                ylabel="height [mm]")
+    com.set(title="CoM above the plane", xlabel="t [ms]", ylabel="height [mm]")
+    for axes in (attitude, heights, com):
+        axes.grid(alpha=0.3)
+    attitude.legend(fontsize=8)
+    figure.suptitle("The whole jump: push-off, flight and landing")
+    return figure
+
+
 def write_figures(results: Mapping[str, PlanResult], folder: str | Path,
                   formats: Sequence[str] = ("png", "pdf"), animation: bool = True,
                   samples: int = DENSE_SAMPLES) -> list[Path]:
@@ -471,6 +506,9 @@ def write_figures(results: Mapping[str, PlanResult], folder: str | Path,
     for stem in FIGURES:
         figure = makers[stem](plans)
         written += [save_figure(figure, folder / f"{stem}.{suffix}") for suffix in formats]
+    whole = whole_jump_figure(plans)
+    if whole is not None:
+        written += [save_figure(whole, folder / f"whole_jump.{suffix}") for suffix in formats]
     if animation:
         written.append(write_animation(plans, folder / ANIMATION))
     return written

@@ -234,3 +234,9 @@ def test_compare_simulates_every_plan_when_mujoco_is_installed(tmp_path):
     assert "## In MuJoCo" in (folder / "comparison.md").read_text()
     skipped = compare(make_problem(), select_variants(["heuristic"]), samples=201, simulate=False)
     assert skipped.simulations == {}
+
+
+def test_a_variant_may_set_a_list_field():
+    variant = parse_variant("whole:method=collocation,phases=[pushoff,flight,landing],tilt=0.1")
+    assert variant.overrides == {"method": "collocation", "phases": ["pushoff", "flight", "landing"],
+                                 "tilt": 0.1}

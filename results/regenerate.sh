@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Regenerate every committed result under results/ with the installed jumpopt (run from the
+# repository root: bash results/regenerate.sh). Takes a few minutes on 2 cores.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+J="python -m jumpopt"
+
+# Tables II-IV of the paper (docs/reproduction.md)
+$J reproduce --out results/paper_reproduction
+
+# The optimizer on the paper's ten cases (docs/optimizer.md)
+for c in 01 02 03 04 05 06 07 08 09 10; do
+  $J solve problems/optimized/case$c.yaml --out results/optimized/case$c > /dev/null
+done
+
+# Heuristic against optimizer, with MuJoCo's verdicts (docs/comparison.md)
+for p in flat tilt_10deg; do
+  $J compare problems/compare_$p.yaml --out results/compare/$p \
+    --variant optimized_peak:method=collocation,collocation.objective=peak_torque
+done
+
+# The whole jump: push-off, flight and landing (docs/full_jump.md)
+for p in flat tilt_plus10deg tilt_minus10deg; do
+  $J compare problems/full_jump/$p.yaml --out results/full_jump/$p --variants heuristic \
+    --variant "optimized:method=collocation,phases=[pushoff,flight,landing]"
+done
+
+# Sweeps (docs/sweeps.md); the per-point folders are not committed
+for s in paper_tilt optimizer_tilt tilt_speed; do
+  $J sweep problems/sweeps/$s.yaml --out results/sweeps/$s --workers 2 --quiet
+done
+
+# MuJoCo (docs/simulation.md)
+R=results/simulation
+for c in case01 case03; do
+  $J solve problems/paper/$c.yaml --out $R/${c}_heuristic > /dev/null
+  $J solve problems/optimized/$c.yaml --out $R/${c}_optimized > /dev/null
+  $J simulate $R/${c}_heuristic || true      # exits 1 when a check fails: the verdicts are data
+  $J simulate $R/${c}_optimized || true
+done
+$J simulate $R/case03_heuristic --flight hold --out $R/case03_heuristic_hold || true
+$J simulate $R/case03_heuristic --flight eq39_printed --out $R/case03_heuristic_eq39_printed || true
+$J simulate $R/case01_heuristic --friction 0.15 --out $R/case01_heuristic_mu0.15 || true
+$J simulate $R/case01_heuristic --friction 0.2 --out $R/case01_heuristic_mu0.2 || true
+$J simulate $R/case01_optimized --friction 0.2 --out $R/case01_optimized_mu0.2 || true
