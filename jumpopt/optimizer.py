@@ -34,8 +34,10 @@ from .result import PlanResult
 from .robot import JOINTS, LegModel, leg_model
 from .stagewise import StagewiseNLP
 
-#: IPOPT settings of a warm start (primal and dual from a neighbouring solution).
-WARM_START_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-6,
+#: IPOPT settings of a warm start (primal and dual from a neighbouring solution). With the adaptive
+#: μ a re-solve 1° away takes 3 iterations (12 ms) and matches a cold solve to 6e-9 in the
+#: objective; the monotone μ took 6 (21 ms) and matched to 1e-7 (benchmarks/bench_collocation.py).
+WARM_START_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-6, "mu_strategy": "adaptive",
                       "warm_start_bound_push": 1e-9, "warm_start_bound_frac": 1e-9,
                       "warm_start_slack_bound_push": 1e-9, "warm_start_slack_bound_frac": 1e-9,
                       "warm_start_mult_bound_push": 1e-9}
