@@ -7,18 +7,9 @@ Prints medians over repeats (wall clock, one process). Run: ``python benchmarks/
 from __future__ import annotations
 
 import argparse
-import statistics
 import tempfile
-import time
 
-
-def median_time(function, repeats: int) -> float:
-    samples = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        samples.append(time.perf_counter() - start)
-    return statistics.median(samples)
+from _timing import median_time
 
 
 def main() -> None:

@@ -20,8 +20,6 @@ heuristic needs on flat ground, 0 up to 3e-9).
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 from dataclasses import dataclass, field
@@ -32,7 +30,7 @@ import yaml
 
 from . import __version__
 from .errors import ProblemError, ResultError
-from .fileio import write_json, write_text
+from .fileio import rows_csv, write_json, write_text
 from .judge import judge
 from .metrics import DENSE_SAMPLES
 from .planners import Planner, make_planner
@@ -158,14 +156,7 @@ class Comparison:
 
     def to_csv(self) -> str:
         """The text of comparison.csv: a header, then one row per plan (empty cell for NaN/None)."""
-        rows = self.rows()
-        header = list(dict.fromkeys(key for row in rows for key in row))
-        buffer = io.StringIO()
-        writer = csv.writer(buffer, lineterminator="\n")
-        writer.writerow(header)
-        for row in rows:
-            writer.writerow([_csv_cell(row.get(key)) for key in header])
-        return buffer.getvalue()
+        return rows_csv(self.rows(), _csv_cell)
 
     def to_markdown(self) -> str:
         """The text of comparison.md."""

@@ -31,7 +31,6 @@ welded to a ``ground`` link by a fixed joint rotated by −φ), with the joint a
 
 from __future__ import annotations
 
-import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,7 +41,7 @@ from pydantic import Field, field_validator
 
 from .fileio import write_text
 from .robot import JOINTS, RobotSpec
-from .validation import Angle, StrictModel
+from .validation import Angle, StrictModel, check_tilt
 
 PositiveFloat = Annotated[float, Field(gt=0)]
 #: Export formats by name.
@@ -90,10 +89,7 @@ class MjcfOptions(StrictModel):
     @field_validator("tilt")
     @classmethod
     def _plausible_tilt(cls, value: float) -> float:
-        if not abs(value) < math.pi / 2:
-            raise ValueError(f"{value!r} rad is not a tilt a foot can stand on (|φ| < π/2); "
-                             "a bare number is in radians: write e.g. '10 deg' for degrees")
-        return value
+        return check_tilt(value)
 
 
 @dataclass(frozen=True)

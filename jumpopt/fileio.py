@@ -7,6 +7,8 @@ the target (``os.replace`` is atomic on POSIX and Windows).
 from __future__ import annotations
 
 import contextlib
+import csv
+import io
 import json
 import os
 import tempfile
@@ -38,6 +40,18 @@ def atomic_path(target: str | Path, suffix: str | None = None) -> Iterator[Path]
     finally:
         if temporary.exists():
             temporary.unlink()
+
+
+def rows_csv(rows: list[dict[str, Any]], cell: Any = str) -> str:
+    """CSV text of flat rows: the header is the union of their keys in first-seen order, and
+    ``cell`` turns each value (None for a missing key) into its text."""
+    header = list(dict.fromkeys(key for row in rows for key in row))
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(header)
+    for row in rows:
+        writer.writerow([cell(row.get(key)) for key in header])
+    return buffer.getvalue()
 
 
 def _umask() -> int:

@@ -131,11 +131,9 @@ class JumpNLP(CollocationNLP):
         phi = par["tilt"]
         Q, dQ, ddQ, tau = v["flight_Q"], v["flight_dQ"], v["flight_ddQ"], v["flight_tau"]
         h = v["flight_duration"] / (nf - 1)
-        left, right = slice(0, nf - 1), slice(1, nf)
-        add("flight_collocation_Q", Q[:, right] - Q[:, left] - h / 2 * (dQ[:, left] + dQ[:, right]),
-            0.0, 0.0)
-        add("flight_collocation_dQ",
-            dQ[:, right] - dQ[:, left] - h / 2 * (ddQ[:, left] + ddQ[:, right]), 0.0, 0.0)
+        for name, defect in zip(("flight_collocation_Q", "flight_collocation_dQ"),
+                                _trapezoid_defects(Q, dQ, ddQ, h), strict=True):
+            add(name, defect, 0.0, 0.0)
         forces = floating.inverse_dynamics.map(nf)(Q, dQ, ddQ)
         add("flight_dynamics", forces - ca.vertcat(ca.MX.zeros(3, nf), tau), 0.0, 0.0)
         last = n - 1
@@ -174,11 +172,9 @@ class JumpNLP(CollocationNLP):
         phi = par["tilt"]
         q, qd, qdd, tau = v["landing_q"], v["landing_qd"], v["landing_qdd"], v["landing_tau"]
         h = v["landing_duration"] / (nl - 1)
-        left, right = slice(0, nl - 1), slice(1, nl)
-        add("landing_collocation_q", q[:, right] - q[:, left] - h / 2 * (qd[:, left] + qd[:, right]),
-            0.0, 0.0)
-        add("landing_collocation_qd",
-            qd[:, right] - qd[:, left] - h / 2 * (qdd[:, left] + qdd[:, right]), 0.0, 0.0)
+        for name, defect in zip(("landing_collocation_q", "landing_collocation_qd"),
+                                _trapezoid_defects(q, qd, qdd, h), strict=True):
+            add(name, defect, 0.0, 0.0)
         point = point_function(self.model, self.parameters, inverse=True)
         out = point.map(nl)(q, qd, ca.vertcat(qdd, tau), ca.repmat(self._p, 1, nl))
         self._landing_outputs = out
@@ -232,6 +228,13 @@ class JumpNLP(CollocationNLP):
         """(x, p) → the impact impulse on the foot at touchdown (3; zeros without landing)."""
         impulse = self._impulse if self.has_landing else ca.MX.zeros(3)
         return ca.Function("phases", [self._x, self._p], [impulse])
+
+
+def _trapezoid_defects(x: ca.MX, xd: ca.MX, xdd: ca.MX, h: ca.MX) -> tuple[ca.MX, ca.MX]:
+    """The trapezoidal collocation defects of positions and rates over consecutive knots."""
+    left, right = slice(0, x.shape[1] - 1), slice(1, x.shape[1])
+    return (x[:, right] - x[:, left] - h / 2 * (xd[:, left] + xd[:, right]),
+            xd[:, right] - xd[:, left] - h / 2 * (xdd[:, left] + xdd[:, right]))
 
 
 def _trapezoid(values: ca.MX, duration: ca.MX) -> ca.MX:

@@ -29,7 +29,7 @@ from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from .errors import ProblemError
 from .robot import RobotSpec, load_robot
-from .validation import Angle, StrictModel, load_yaml_mapping, validate
+from .validation import Angle, StrictModel, check_tilt, load_yaml_mapping, validate
 
 #: Paper sampling (MODEL.md §3): Tables III–IV come from 30 samples with backward differences.
 PAPER_SAMPLES = 30
@@ -236,10 +236,7 @@ class JumpProblem(StrictModel):
     @field_validator("tilt")
     @classmethod
     def _plausible_tilt(cls, value: float) -> float:
-        if not abs(value) < math.pi / 2:
-            raise ValueError(f"{value!r} rad is not a tilt a foot can stand on (|φ| < π/2); "
-                             "a bare number is in radians: write e.g. '10 deg' for degrees")
-        return value
+        return check_tilt(value)
 
     @field_validator("takeoff_velocity")
     @classmethod

@@ -18,8 +18,6 @@ Points whose worker crashed (outcome ``crash``) are not done: they run again on 
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 import shutil
@@ -32,7 +30,7 @@ import numpy as np
 
 from . import __version__
 from .errors import ProblemError, ResultError
-from .fileio import write_json, write_text
+from .fileio import rows_csv, write_json, write_text
 from .result import SOLUTION_FILE, SUMMARY_FILE, TRAJECTORY_FILE, PlanResult
 from .simreport import SIMULATION_FILE
 from .sweep import Sweep
@@ -114,15 +112,7 @@ class SweepResult:
     def to_csv(self) -> str:
         """The table as CSV: the union of the rows' columns, floats at full precision."""
         rows = self.rows()
-        columns: dict[str, None] = {}
-        for row in rows:
-            columns.update(dict.fromkeys(row))
-        buffer = io.StringIO()
-        writer = csv.writer(buffer, lineterminator="\n")
-        writer.writerow(columns)
-        for row in rows:
-            writer.writerow([_cell(row.get(name)) for name in columns])
-        return buffer.getvalue()
+        return rows_csv(rows, _cell)
 
     def counts(self) -> Counter[str]:
         """Number of tasks per outcome."""

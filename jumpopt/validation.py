@@ -89,6 +89,14 @@ def validate(schema: type[Model], data: Any, source: str,
         raise ProblemError(f"{source}: " + "; ".join(lines)) from None
 
 
+def check_tilt(value: float) -> float:
+    """A plane's tilt φ [rad] must satisfy |φ| < π/2; a bare number over that is a unit mistake."""
+    if not abs(value) < math.pi / 2:
+        raise ValueError(f"{value!r} rad is not a tilt a foot can stand on (|φ| < π/2); "
+                         "a bare number is in radians: write e.g. '10 deg' for degrees")
+    return value
+
+
 def require_finite(value: float, name: str) -> float:
     """Return ``value`` or raise ``ValueError`` when it is NaN or infinite."""
     if not math.isfinite(value):

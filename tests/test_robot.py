@@ -14,8 +14,9 @@ from jumpopt.errors import RobotError
 from jumpopt.robot import load_robot
 
 
-def pinocchio_leg(robot, phi: float) -> pin.Model:
-    """The same chain built in Pinocchio, the foot on a revolute joint held still at θ1."""
+def pinocchio_leg(robot, floating: bool = False) -> pin.Model:
+    """The same chain built in Pinocchio: the foot on a revolute joint (held still at θ1 for the
+    fixed-base model) or, ``floating``, behind prismatic x and y joints along the world axes."""
     model = pin.Model()
     model.gravity.linear = np.array([-robot.gravity, 0.0, 0.0])
 
@@ -23,8 +24,12 @@ def pinocchio_leg(robot, phi: float) -> pin.Model:
         return pin.Inertia(link.mass, np.array([link.com, 0.0, 0.0]),
                            np.diag([1e-6, 1e-6, link.inertia]))
 
+    parent = 0
+    if floating:
+        parent = model.addJoint(parent, pin.JointModelPX(), pin.SE3.Identity(), "slide_x")
+        parent = model.addJoint(parent, pin.JointModelPY(), pin.SE3.Identity(), "slide_y")
     sole, upright = robot.foot.sole, robot.foot.upright
-    foot = model.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "foot")
+    foot = model.addJoint(parent, pin.JointModelRZ(), pin.SE3.Identity(), "foot")
     model.appendBodyToJoint(foot, inertia(sole), pin.SE3.Identity())
     upright_frame = pin.SE3(pin.utils.rotate("z", math.pi / 2), np.array([sole.length, 0, 0]))
     model.appendBodyToJoint(foot, inertia(upright), upright_frame)
@@ -49,7 +54,7 @@ vec3 = st.tuples  # shorthand
        vec3(accelerations, accelerations, accelerations), tilts)
 def test_inverse_dynamics_and_momentum_equal_pinocchio(robot, model, q, qd, qdd, phi):
     q, qd, qdd = np.array(q), np.array(qd), np.array(qdd)
-    reference = pinocchio_leg(robot, phi)
+    reference = pinocchio_leg(robot)
     data = reference.createData()
     q_full = np.concatenate([[-phi - math.pi / 2], q])
     v_full, a_full = np.concatenate([[0.0], qd]), np.concatenate([[0.0], qdd])
@@ -181,31 +186,6 @@ def test_robot_files_are_validated(tmp_path):
         load_robot("nosuchleg")
 
 
-def pinocchio_floating_leg(robot) -> pin.Model:
-    """The free chain in Pinocchio: prismatic x, prismatic y (world axes), then the foot's hinge."""
-    model = pin.Model()
-    model.gravity.linear = np.array([-robot.gravity, 0.0, 0.0])
-    slide_x = model.addJoint(0, pin.JointModelPX(), pin.SE3.Identity(), "slide_x")
-    slide_y = model.addJoint(slide_x, pin.JointModelPY(), pin.SE3.Identity(), "slide_y")
-
-    def inertia(link):
-        return pin.Inertia(link.mass, np.array([link.com, 0.0, 0.0]),
-                           np.diag([1e-6, 1e-6, link.inertia]))
-
-    sole, upright = robot.foot.sole, robot.foot.upright
-    foot = model.addJoint(slide_y, pin.JointModelRZ(), pin.SE3.Identity(), "foot")
-    model.appendBodyToJoint(foot, inertia(sole), pin.SE3.Identity())
-    upright_frame = pin.SE3(pin.utils.rotate("z", math.pi / 2), np.array([sole.length, 0, 0]))
-    model.appendBodyToJoint(foot, inertia(upright), upright_frame)
-    placement = upright_frame * pin.SE3(np.eye(3), np.array([upright.length, 0.0, 0.0]))
-    parent = foot
-    for link in robot.links:
-        parent = model.addJoint(parent, pin.JointModelRZ(), placement, link.joint)
-        model.appendBodyToJoint(parent, inertia(link), pin.SE3.Identity())
-        placement = pin.SE3(np.eye(3), np.array([link.length, 0.0, 0.0]))
-    return model
-
-
 vec6 = st.tuples(*[st.floats(min_value=-1.0, max_value=1.0)] * 2, *[angles] * 4)
 rates6 = st.tuples(*[rates] * 6)
 accelerations6 = st.tuples(*[accelerations] * 6)
@@ -215,7 +195,7 @@ accelerations6 = st.tuples(*[accelerations] * 6)
 @given(vec6, rates6, accelerations6)
 def test_floating_base_equals_pinocchio(robot, model, Q, dQ, ddQ):
     Q, dQ, ddQ = np.array(Q), np.array(dQ), np.array(ddQ)
-    reference = pinocchio_floating_leg(robot)
+    reference = pinocchio_leg(robot, floating=True)
     data = reference.createData()
     floating = model.floating
     forces = np.asarray(floating.inverse_dynamics(Q, dQ, ddQ)).ravel()
