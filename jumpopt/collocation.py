@@ -220,7 +220,6 @@ class CollocationNLP:
                      ca.MX(0))
         self.terms_function = ca.Function("terms", [x, p], [ca.vertcat(*self.term_values)])
         self.constraint_function = ca.Function("g", [x, p], [self.g])
-        self.solver = None
 
     # -- layouts -----------------------------------------------------------------------------
     def _parameter_layout(self) -> Layout:

@@ -29,7 +29,6 @@ import casadi as ca
 from .collocation import (
     ENERGY_SMOOTHING,
     GROUND_CONSTRAINTS,
-    REFERENCE_DURATION,
     CollocationNLP,
     point_function,
 )
@@ -246,5 +245,3 @@ def _trapezoid(values: ca.MX, duration: ca.MX) -> ca.MX:
 def _smoothed_power(tau: ca.MX, rates: ca.MX) -> ca.MX:
     return ca.sum1(ca.sqrt((tau * rates) ** 2 + ENERGY_SMOOTHING**2) - ENERGY_SMOOTHING)
 
-
-__all__ = ["JumpNLP", "REFERENCE_DURATION"]

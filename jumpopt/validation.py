@@ -95,10 +95,3 @@ def check_tilt(value: float) -> float:
         raise ValueError(f"{value!r} rad is not a tilt a foot can stand on (|φ| < π/2); "
                          "a bare number is in radians: write e.g. '10 deg' for degrees")
     return value
-
-
-def require_finite(value: float, name: str) -> float:
-    """Return ``value`` or raise ``ValueError`` when it is NaN or infinite."""
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return value
