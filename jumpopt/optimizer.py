@@ -130,11 +130,6 @@ class CollocationPlanner:
         params = parameter_vector(nlp, problem)
         lbx, ubx = variable_bounds(nlp, problem, start, crouch)
         guess, duals = self._initial_point(nlp, problem, plan, warm_start, crouch)
-        if isinstance(nlp, JumpNLP) and duals is None:
-            pushoff_problem = problem.model_copy(update={"phases": ("pushoff",)})
-            pushoff = self.solve(pushoff_problem)
-            if pushoff.success:       # stage the guess on the optimized push-off
-                guess = staged_guess(nlp, self.nlp(pushoff_problem), pushoff, crouch)
         started = time.perf_counter()
         outcome = self._run(problem, nlp, guess, duals, params, lbx, ubx)
         message = ""
@@ -153,6 +148,11 @@ class CollocationPlanner:
         if warm_start is not None and warm_start.success and warm_start.method == "collocation" \
                 and not isinstance(nlp, JumpNLP):
             return _resample_result(nlp, warm_start), None
+        if isinstance(nlp, JumpNLP):         # stage the guess on the optimized push-off
+            pushoff_problem = problem.model_copy(update={"phases": ("pushoff",)})
+            pushoff = self.solve(pushoff_problem)
+            if pushoff.success:
+                return staged_guess(nlp, self.nlp(pushoff_problem), pushoff, crouch), None
         return heuristic_guess(nlp, plan, crouch), None
 
     def _run(self, problem, nlp, x0, duals, params, lbx, ubx) -> SolveOutcome:
