@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
 import sys
 
 import pytest
 import yaml
 
-from conftest import PROBLEMS
+from conftest import PROBLEMS, REPO
 from jumpopt.cli import main
 from jumpopt.result import PlanResult
 
@@ -99,10 +98,11 @@ def test_unreachable_posture(tmp_path, capsys):
 
 
 def test_console_script_prints_no_traceback(tmp_path):
-    exe = shutil.which("jumpopt") or f"{sys.executable} -m jumpopt.cli"
     problem = write_problem(tmp_path, takeoff_velocity=float("nan"))
-    proc = subprocess.run([*exe.split(), "solve", problem, "--out", str(tmp_path / "r")],
-                          capture_output=True, text=True, check=False)
+    # this checkout's code (not whichever jumpopt is installed): python -m from the repository
+    proc = subprocess.run([sys.executable, "-m", "jumpopt", "solve", problem, "--out",
+                           str(tmp_path / "r")], capture_output=True, text=True, check=False,
+                          cwd=REPO)
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr and "takeoff_velocity" in proc.stderr
 
