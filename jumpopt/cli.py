@@ -1,7 +1,9 @@
 """The ``jumpopt`` command: a thin layer over the Python API.
 
-Exit codes: 0 success; 1 the planner ran but failed (e.g. the solver did not converge);
-2 bad input (a malformed or impossible problem, a missing file), with one message naming the cause.
+Exit codes: 0 success (every plan keeps every check of its verdict); 1 the planner ran but failed
+(e.g. the solver did not converge); 2 bad input (a malformed or impossible problem, a missing
+file), with one message naming the cause; 3 planned, but the plan violates a check of its verdict
+(:mod:`jumpopt.verdict`; the violations are listed).
 """
 
 from __future__ import annotations
@@ -14,26 +16,54 @@ from pathlib import Path
 from . import __version__
 from .errors import JumpoptError
 
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_VIOLATES = 0, 1, 2, 3
+EXIT_CODES_HELP = """exit codes:
+  0  ok: planned, and every plan keeps every check of its verdict (joint torque, speed and
+     position limits, actuator envelope, friction, ZMP on the sole, N >= 0, flight clearance,
+     touchdown attitude and CoG over the foot)
+  1  a planner ran but failed (e.g. the solver did not converge); its message names why
+  2  bad input or usage: a malformed or impossible problem, a missing file
+  3  planned, but a plan violates a check (the violations are listed on stderr)"""
 
 
 def _solve(args: argparse.Namespace) -> int:
+    from .judge import with_verdict
     from .planners import make_planner
     from .problem import load_problem, with_overrides
 
     problem = load_problem(Path(args.problem))
     if args.verbose:
         problem = with_overrides(problem, {"collocation.verbose": True}, str(args.problem))
-    result = make_planner(problem.method).solve(problem)
+    result = with_verdict(make_planner(problem.method).solve(problem))
     result.write(args.out)
     metrics = result.metrics
-    print(f"{result.method}: {result.status}; take-off {metrics.takeoff_time:.6f} s, "
+    print(f"{result.method}: {verdict_word(result)}; take-off {metrics.takeoff_time:.6f} s, "
           f"peak torque [N·m] " + ", ".join(f"{k} {v:+.4f}" for k, v in
                                            metrics.peak_torque.to_dict().items())
           + f"; written to {args.out}")
+    return report_verdict(result)
+
+
+def verdict_word(result) -> str:
+    """``ok`` only for a successful plan whose verdict holds; otherwise what went wrong."""
     if not result.success:
-        print(f"jumpopt: {result.message}", file=sys.stderr)
+        return f"planner failed ({result.status})"
+    if result.verdict is not None and not result.verdict.ok:
+        count = len(result.verdict.violations)
+        return f"planned, but violates {count} check{'s' if count != 1 else ''}"
+    return "ok"
+
+
+def report_verdict(result, label: str = "") -> int:
+    """Print a plan's failure or violations to stderr; its exit code (0, 1 or 3)."""
+    prefix = f"{label}: " if label else ""
+    if not result.success:
+        print(f"jumpopt: {prefix}{result.message or result.status}", file=sys.stderr)
         return EXIT_FAILED
+    if result.verdict is not None and not result.verdict.ok:
+        for line in result.verdict.lines():
+            print(f"jumpopt: {prefix}violates: {line}", file=sys.stderr)
+        return EXIT_VIOLATES
     return EXIT_OK
 
 
@@ -140,22 +170,22 @@ def _compare(args: argparse.Namespace) -> int:
     comparison = compare(load_problem(Path(args.problem)), variants, samples=samples,
                          simulate=args.simulate)
     comparison.write(args.out, figures=not args.no_figures)
-    failed = []
+    codes = []
     for name, result in comparison.plans.items():
         m = result.metrics
         torque = ", ".join(f"{k} {v:.4f}" for k, v in m.max_abs_torque.to_dict().items())
-        print(f"{name}: {result.method} {result.status}; peak |τ| [N·m] {torque}; ZMP margin "
-              f"{1e3 * m.zmp_margin:+.2f} mm; L(t_to) {m.momentum_takeoff:+.5f} kg·m²/s")
-        if not result.success:
-            failed.append(f"{name}: {result.message or result.status}")
+        print(f"{name}: {result.method} {verdict_word(result)}; peak |τ| [N·m] {torque}; ZMP "
+              f"margin {1e3 * m.zmp_margin:+.2f} mm; L(t_to) {m.momentum_takeoff:+.5f} kg·m²/s")
         if name in comparison.simulations:
             report = comparison.simulations[name]
             print(f"    MuJoCo: {'pass' if report.passed else 'fail'} (" + ", ".join(
                 f"{c.name} {'ok' if c.passed else 'FAIL'}" for c in report.checks) + ")")
     print(f"written to {args.out} (comparison.md, comparison.csv, comparison.json, figures, plans/)")
-    for line in failed:
-        print(f"jumpopt: plan failed: {line}", file=sys.stderr)
-    return EXIT_FAILED if failed else EXIT_OK
+    for name, result in comparison.plans.items():
+        codes.append(report_verdict(result, name))
+    if EXIT_FAILED in codes:
+        return EXIT_FAILED
+    return EXIT_VIOLATES if EXIT_VIOLATES in codes else EXIT_OK
 
 
 def _plot(args: argparse.Namespace) -> int:
@@ -199,7 +229,8 @@ def _positive_int(text: str) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="jumpopt", description="Plan the squat jump of a 3-DOF leg on an inclined plane.")
+        prog="jumpopt", description="Plan the squat jump of a 3-DOF leg on an inclined plane.",
+        epilog=EXIT_CODES_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"jumpopt {__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
 

@@ -325,6 +325,16 @@ def _plan_status(result: PlanResult) -> str:
     return f"{result.method}: {text}" + (f", {iterations} iterations" if iterations is not None else "")
 
 
+def _verdict_cell(result: PlanResult) -> str:
+    """The plan's verdict: ok, or each violated check with its message."""
+    verdict = result.verdict
+    if verdict is None:
+        return "not judged"
+    if verdict.ok:
+        return "ok"
+    return "**violates** " + "; ".join(v.message.replace("|", "\\|") for v in verdict.violations)
+
+
 def _markdown(comparison: Comparison) -> str:
     problem, base = comparison.problem, comparison.baseline
     plans = comparison.plans
@@ -346,12 +356,18 @@ def _markdown(comparison: Comparison) -> str:
         f"Gains are relative to `{base}`; positive is better (less torque, work, speed, friction, "
         "momentum and tilt; more margin).",
         "",
-        "| plan | variant | status |",
-        "|---|---|---|",
+        "A plan's verdict is ok only when every check holds on its own dense motion: joint "
+        "torque, speed and position limits, the actuator envelope, friction, the ZMP on the sole "
+        f"(while N ≥ {threshold:g}·M·g), N ≥ 0, and for a whole jump the flight clearance, the "
+        "landing and the touchdown (docs/verdict.md).",
+        "",
+        "| plan | variant | status | verdict |",
+        "|---|---|---|---|",
     ]
     for variant, result in zip(comparison.variants, comparison.results, strict=True):
         overrides = ", ".join(f"`{k}: {v}`" for k, v in variant.overrides.items()) or "—"
-        lines.append(f"| {variant.name} | {overrides} | {_plan_status(result)} |")
+        lines.append(f"| {variant.name} | {overrides} | {_plan_status(result)} | "
+                     f"{_verdict_cell(result)} |")
     header = ["metric", "unit", base]
     for name in others:
         header += [name, "gain"]

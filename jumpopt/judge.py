@@ -39,6 +39,7 @@ from .metrics import (
 from .result import PlanResult
 from .robot import leg_model
 from .trajectory import Trajectory
+from .verdict import CheckSeries, Verdict, sample_checks, touchdown_checks, verdict_of
 
 
 def plan_motion(result: PlanResult) -> tuple[str, Motion]:
@@ -105,4 +106,53 @@ def judge(result: PlanResult, samples: int = DENSE_SAMPLES,
     metrics = summarize(model, problem.tilt, motion, problem.metrics, landing=landing)
     judged = {"dense_samples": samples, "instants": len(motion), "motion": source}
     return replace(result, metrics=metrics, landing=landing,
-                   details={**result.details, "judged": judged})
+                   details={**result.details, "judged": judged},
+                   verdict=plan_verdict(result, motion=motion, source=source))
+
+
+def plan_checks(result: PlanResult, motion: Trajectory | None = None,
+                source: str | None = None) -> tuple[list[CheckSeries], str]:
+    """Every check of a plan (:mod:`jumpopt.verdict`) and a sentence saying what was checked.
+
+    The push-off is checked on the plan's own continuous motion on the dense grid
+    (:func:`dense_motion`; ``motion`` and its ``source`` when the caller has them), or on its
+    samples when the plan has no continuous motion to judge (a non-heuristic plan evaluated in
+    paper mode); a flight and a landing on their samples (the planner's interpolant, sampled
+    ``evaluation.samples`` times, the landing on the landed foot); a whole jump's touchdown from
+    ``phases.flight.touchdown``.
+    """
+    problem = result.problem
+    model = leg_model(problem.robot)
+    if motion is None:
+        try:
+            source, continuous = plan_motion(result)
+        except ProblemError:
+            source, motion = "samples", result.trajectory.select("pushoff")
+        else:
+            motion = dense_motion(result, motion=continuous)
+    checks = sample_checks(model, problem, motion, phase="pushoff")
+    checked = [f"push-off on {len(motion)} instants ({source or 'dense motion'})"]
+    phases = result.trajectory.phase or ()
+    for phase in ("flight", "landing"):
+        if phase in phases:
+            part = result.trajectory.select(phase)
+            checks += sample_checks(model, problem, part, phase=phase)
+            checked.append(f"{phase} on its {len(part)} samples")
+    touchdown = ((result.phases or {}).get("flight") or {}).get("touchdown")
+    if touchdown is not None and "flight" in phases:
+        instant = float(result.trajectory.select("flight").t[-1])
+        checks += touchdown_checks(model, problem, touchdown, instant)
+        checked.append("touchdown")
+    return checks, "; ".join(checked)
+
+
+def plan_verdict(result: PlanResult, motion: Trajectory | None = None,
+                 source: str | None = None) -> Verdict:
+    """The one verdict of a plan: ok only when every check of :func:`plan_checks` holds."""
+    checks, checked = plan_checks(result, motion, source)
+    return verdict_of(checks, checked)
+
+
+def with_verdict(result: PlanResult) -> PlanResult:
+    """``result`` carrying its :func:`plan_verdict` (written to ``summary.json``)."""
+    return replace(result, verdict=plan_verdict(result))

@@ -13,6 +13,7 @@ from typing import Protocol
 
 from .errors import ProblemError
 from .heuristic import plan_heuristic
+from .judge import with_verdict
 from .problem import JumpProblem, load_problem
 from .result import PlanResult
 
@@ -63,7 +64,8 @@ def make_planner(method: str) -> Planner:
 
 
 def solve(problem: JumpProblem | str | Path) -> PlanResult:
-    """Plan ``problem`` (a :class:`JumpProblem` or the path of a problem file) with its method."""
+    """Plan ``problem`` (a :class:`JumpProblem` or the path of a problem file) with its method;
+    the result carries its verdict (:func:`jumpopt.judge.plan_verdict`)."""
     if not isinstance(problem, JumpProblem):
         problem = load_problem(problem)
-    return make_planner(problem.method).solve(problem)
+    return with_verdict(make_planner(problem.method).solve(problem))

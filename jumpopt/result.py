@@ -25,6 +25,7 @@ from .flight import Landing
 from .metrics import Metrics
 from .problem import JumpProblem, problem_from_data
 from .trajectory import Trajectory
+from .verdict import Verdict
 
 TRAJECTORY_FILE = "trajectory.csv"
 SUMMARY_FILE = "summary.json"
@@ -39,7 +40,8 @@ class PlanResult:
     ``message`` says why. ``solver`` holds solver statistics (status, iterations, times),
     ``details`` planner-specific data (e.g. the heuristic's CoM-law coefficients), ``phases`` the
     per-phase summary of a multi-phase plan (durations, touchdown, impact, landing), ``solution``
-    an optimizer's raw NLP solution (primal and dual, for warm starts; ``solution.json``).
+    an optimizer's raw NLP solution (primal and dual, for warm starts; ``solution.json``),
+    ``verdict`` the plan's one verdict (:func:`jumpopt.judge.plan_verdict`; None until judged).
     """
 
     method: str
@@ -55,6 +57,7 @@ class PlanResult:
     phases: dict[str, Any] | None = None
     solution: dict[str, Any] | None = None
     version: str = __version__
+    verdict: Verdict | None = None
 
     def summary(self) -> dict[str, Any]:
         """The content of ``summary.json``."""
@@ -63,6 +66,7 @@ class PlanResult:
             "success": self.success,
             "status": self.status,
             "message": self.message,
+            "verdict": self.verdict.to_data() if self.verdict is not None else None,
             "jumpopt_version": self.version,
             "problem_hash": self.problem.digest(),
             "robot_fingerprint": self.problem.robot.fingerprint(),
@@ -142,7 +146,10 @@ class PlanResult:
                        metrics=metrics, landing=landing, success=summary["success"],
                        status=summary["status"], message=summary["message"],
                        solver=summary.get("solver", {}), details=summary.get("details", {}),
-                       phases=summary.get("phases"), solution=solution, version=summary["jumpopt_version"])
+                       phases=summary.get("phases"), solution=solution,
+                       version=summary["jumpopt_version"],
+                       verdict=(Verdict.from_data(summary["verdict"]) if summary.get("verdict")
+                                else None))
         except ProblemError as exc:
             raise ResultError(str(exc)) from None
         except (KeyError, TypeError) as exc:

@@ -35,11 +35,23 @@ def run(args, capsys):
     return code, out, err
 
 
-def test_solve_writes_a_result(tmp_path, capsys):
-    code, out, _ = run(["solve", str(CASE), "--out", str(tmp_path / "r")], capsys)
-    assert code == 0 and "heuristic: ok" in out
+def test_solve_writes_a_result_and_exits_3_on_a_violated_check(tmp_path, capsys):
+    """The paper's heuristic plan is planned, but its ZMP leaves the sole before take-off."""
+    code, out, err = run(["solve", str(CASE), "--out", str(tmp_path / "r")], capsys)
+    assert code == 3 and "heuristic: planned, but violates 1 check" in out
+    assert "jumpopt: violates: the ZMP lies 28.16 mm outside the sole" in err
     result = PlanResult.read(tmp_path / "r")
-    assert result.problem.name == "case01"
+    assert result.problem.name == "case01" and not result.verdict.ok
+    summary = json.loads((tmp_path / "r" / "summary.json").read_text())
+    assert [v["check"] for v in summary["verdict"]["violations"]] == ["zmp"]
+
+
+def test_solve_prints_ok_only_when_every_check_holds(tmp_path, capsys):
+    """Judged while the ground carries 20 % of the weight, the same plan keeps the ZMP on the sole."""
+    problem = write_problem(tmp_path, metrics={"zmp_force_threshold": 0.2})
+    code, out, err = run(["solve", problem, "--out", str(tmp_path / "r")], capsys)
+    assert code == 0 and "heuristic: ok;" in out and err == ""
+    assert PlanResult.read(tmp_path / "r").verdict.ok
 
 
 def test_reproduce_writes_the_tables(tmp_path, capsys):

@@ -107,6 +107,9 @@ def test_the_optimizer_gains_where_the_answer_is_known(with_optimizer):
     assert gains["optimized"]["momentum_takeoff"] == pytest.approx(1.0, abs=1e-6)
     assert gains["optimized"]["flight_rotation"] == pytest.approx(1.0, abs=1e-6)
     assert optimized.zmp_margin > 0.0 > heuristic.zmp_margin and gains["optimized"]["zmp_margin"] > 1
+    # the one verdict: the optimizer's plans keep every check between their knots, the paper's not
+    assert with_optimizer.result("optimized").verdict.ok
+    assert [v.check for v in with_optimizer.result("heuristic").verdict.violations] == ["zmp"]
 
 
 def test_the_optimizer_is_judged_between_its_knots(with_optimizer, model, tmp_path):
@@ -192,8 +195,10 @@ def test_cli_compare_and_plot(tmp_path, capsys):
     problem = str(PROBLEMS / "paper" / "case03.yaml")
     code = main(["compare", problem, "--out", str(tmp_path / "c"), "--variants",
                  "heuristic,heuristic_adjusted", "--samples", str(SAMPLES), "--no-figures"])
-    out, _ = capsys.readouterr()
-    assert code == 0 and "heuristic: heuristic ok; peak |τ| [N·m] ankle 0.5440" in out
+    out, err = capsys.readouterr()
+    assert code == 3 and "heuristic: heuristic planned, but violates 1 check; peak |τ| [N·m] " \
+        "ankle 0.5440" in out
+    assert "jumpopt: heuristic_adjusted: violates: the ZMP lies" in err
     assert (tmp_path / "c" / "comparison.md").is_file()
     code = main(["compare", problem, "--out", str(tmp_path / "x"), "--variants", "nope"])
     _, err = capsys.readouterr()
