@@ -23,9 +23,9 @@ from jumpopt.cli import main
 from jumpopt.errors import ProblemError
 from jumpopt.result import PlanResult
 from jumpopt.sweep import is_angle_field, load_sweep, run_sweep, sweep_from_data
-from jumpopt.sweep_pools import worker_pool
-from jumpopt.sweep_runner import ContinuationScheduler, worker_environment
-from jumpopt.sweep_store import RECORD_FILE, PointRecord
+from jumpopt.sweep.pools import worker_pool
+from jumpopt.sweep.runner import ContinuationScheduler, worker_environment
+from jumpopt.sweep.store import RECORD_FILE, PointRecord
 
 ROBOT = str(PROBLEMS / "robots" / "miyadaira2018.yaml")
 HEURISTICS = ["heuristic", "heuristic_adjusted"]

@@ -16,10 +16,8 @@ Every value goes through the problem's own validation, so angle fields accept ``
 axes into points and validates the problem of every point and variant before any work starts: bad
 input raises one :class:`~jumpopt.errors.ProblemError` naming the file and the key.
 
-:func:`run_sweep` runs the points (:mod:`jumpopt.sweep_runner`, in the pools of
-:mod:`jumpopt.sweep_pools`: worker processes, a Dask cluster),
-saves each result as it finishes and resumes a killed sweep (:mod:`jumpopt.sweep_store`), and writes
-``sweep.csv`` and the figures (:mod:`jumpopt.sweep_report`).
+This module is the specification only: it imports nothing else of :mod:`jumpopt.sweep`.
+:func:`jumpopt.sweep.run.run_sweep` runs it.
 """
 
 from __future__ import annotations
@@ -37,9 +35,9 @@ from typing import Annotated, Any, Literal, Union, get_args, get_origin
 import numpy as np
 from pydantic import BaseModel, Field, field_validator
 
-from .angles import parse_angle
-from .errors import ProblemError
-from .problem import (
+from ..angles import parse_angle
+from ..errors import ProblemError
+from ..problem import (
     JumpProblem,
     field_path_steps,
     field_value,
@@ -47,8 +45,8 @@ from .problem import (
     problem_from_data,
     with_overrides,
 )
-from .validation import Angle, StrictModel, load_yaml_mapping, validate
-from .variants import STANDARD_VARIANTS, PlanVariant
+from ..validation import Angle, StrictModel, load_yaml_mapping, validate
+from ..variants import STANDARD_VARIANTS, PlanVariant
 
 #: How the axes combine into points.
 COMBINE_MODES = ("product", "zip")
@@ -369,35 +367,3 @@ def load_sweep(path: str | Path) -> Sweep:
     """Load, expand and validate a sweep file (paths in it are relative to the file)."""
     path = Path(path)
     return sweep_from_data(load_yaml_mapping(path, "sweep"), str(path), base_dir=path.parent)
-
-
-def run_sweep(sweep: Sweep | str | Path, out: str | Path, *, workers: int | None = None,
-              executor: str = "process", scheduler: str | None = None, warm_start: bool = True,
-              progress: bool = False, figures: bool = True):
-    """Run every point and variant of ``sweep`` and write the results to the folder ``out``.
-
-    * ``executor``: ``process`` (a pool of ``workers`` spawned processes, default one per core),
-      ``dask`` (a Dask cluster: the one at ``scheduler``, e.g. ``tcp://host:8786``, or a local one
-      of ``workers`` processes) or ``serial`` (in this process, for debugging);
-    * ``warm_start``: start each solve from the nearest finished point of its chain (continuation);
-    * ``progress``: show a progress bar on stderr; ``figures``: write the figures (``report.md``
-      and ``sweep.csv`` are always written).
-
-    Finished points are saved as they arrive and skipped when the same sweep is run again into the
-    same folder. Returns the :class:`~jumpopt.sweep_store.SweepResult` (all points, old and new).
-    """
-    from .sweep_report import write_figures, write_report
-    from .sweep_runner import run_tasks
-    from .sweep_store import SweepStore
-
-    if not isinstance(sweep, Sweep):
-        sweep = load_sweep(sweep)
-    store = SweepStore.open(out, sweep)
-    run_tasks(sweep, store, workers=workers, executor=executor, scheduler=scheduler,
-              warm_start=warm_start, progress=progress)
-    result = store.result()
-    store.write_table(result)
-    write_report(result, store.folder / "report.md")
-    if figures:
-        write_figures(result, store.folder / "figures")
-    return result

@@ -38,15 +38,15 @@ from typing import Any
 
 import numpy as np
 
-from .errors import JumpoptError
-from .fileio import json_text
-from .planners import FunctionPlanner, Planner, make_planner
-from .problem import problem_from_data
-from .result import SOLUTION_FILE, SUMMARY_FILE, TRAJECTORY_FILE, PlanResult
-from .simreport import SIMULATION_FILE
-from .sweep import Sweep
-from .sweep_pools import WorkerPool, worker_pool
-from .sweep_store import USABLE, PointRecord, SweepStore
+from ..errors import JumpoptError
+from ..fileio import json_text
+from ..planners import FunctionPlanner, Planner, make_planner
+from ..problem import problem_from_data
+from ..result import SOLUTION_FILE, SUMMARY_FILE, TRAJECTORY_FILE, PlanResult
+from ..simreport import SIMULATION_FILE
+from .pools import WorkerPool, worker_pool
+from .spec import Sweep
+from .store import USABLE, PointRecord, SweepStore
 
 #: A plan counts as over a torque or speed limit when it exceeds it by more than this fraction,
 #: and over a position limit by more than POSITION_TOLERANCE [rad]: the solver's accuracy, no
@@ -94,7 +94,7 @@ def limit_usage(result: PlanResult) -> dict[str, float | None]:
 
 
 def classify(result: PlanResult, limits: dict[str, float | None]) -> tuple[str, str]:
-    """The outcome of a returned plan and its reason (see :data:`jumpopt.sweep_store.OUTCOMES`)."""
+    """The outcome of a returned plan and its reason (see :data:`jumpopt.sweep.store.OUTCOMES`)."""
     if not result.success:
         return "failed", result.message or result.status
     problems = []
@@ -153,7 +153,7 @@ def solve_point(task: dict[str, Any]) -> dict[str, Any]:
              SOLUTION_FILE: json_text(result.solution) if result.solution is not None else None}
     row = result.flat_row()
     if task.get("simulate") and result.success:
-        from .sim import simulate_result  # the optional ``sim`` extra, on the worker
+        from ..sim import simulate_result  # the optional ``sim`` extra, on the worker
 
         report = simulate_result(result)
         row.update(report.flat_row())

@@ -22,9 +22,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from .fileio import atomic_path, write_text
-from .robot import JOINTS
-from .sweep_store import OUTCOMES, USABLE, SweepResult
+from ..fileio import atomic_path, write_text
+from ..robot import JOINTS
+from .store import OUTCOMES, USABLE, SweepResult
 
 #: Figure names (files ``<name>.png``) and the function that draws each.
 FIGURES = ("peak_torque", "margin_momentum", "feasibility")

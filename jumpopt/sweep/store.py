@@ -8,7 +8,7 @@ Layout of ``DIR``::
         solution.json                   and the optimizer's NLP solution (warm starts its neighbours)
         point.json                      the sweep's record: outcome, reason, warm start, time, row
     sweep.csv                           one row per point and variant (see SweepResult.rows)
-    figures/*.png, report.md            written by jumpopt.sweep_report
+    figures/*.png, report.md            written by jumpopt.sweep.report
 
 ``point.json`` is written last and atomically, so a point is done exactly when it exists. On a
 restart :meth:`SweepStore.open` checks that ``DIR`` holds the same sweep (same digest), removes the
@@ -28,12 +28,12 @@ from typing import Any
 
 import numpy as np
 
-from . import __version__
-from .errors import ProblemError, ResultError
-from .fileio import rows_csv, write_json, write_text
-from .result import SOLUTION_FILE, SUMMARY_FILE, TRAJECTORY_FILE, PlanResult
-from .simreport import SIMULATION_FILE
-from .sweep import Sweep
+from .. import __version__
+from ..errors import ProblemError, ResultError
+from ..fileio import rows_csv, write_json, write_text
+from ..result import SOLUTION_FILE, SUMMARY_FILE, TRAJECTORY_FILE, PlanResult
+from ..simreport import SIMULATION_FILE
+from .spec import Sweep
 
 MANIFEST_FILE = "sweep.json"
 RECORD_FILE = "point.json"

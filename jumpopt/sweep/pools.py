@@ -2,7 +2,7 @@
 
 Each pool is a context manager yielding a :class:`WorkerPool`: ``submit(fn, arg)`` returning a
 :class:`concurrent.futures.Future`, and the number of tasks that run at once. The sweep loop
-(:mod:`jumpopt.sweep_runner`) is the same for all of them.
+(:mod:`jumpopt.sweep.runner`) is the same for all of them.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
-from .errors import ProblemError
+from ..errors import ProblemError
 
 EXECUTORS = ("process", "dask", "serial")
 #: Thread-count variables set to 1 for worker processes (see single_threaded_children).
