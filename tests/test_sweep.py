@@ -34,7 +34,10 @@ RUN_COLUMNS = {"warm_start", "solve_time"}
 
 
 def sweep_data(axes, variants=None, **fields):
-    base = {"name": "t", "robot": ROBOT, "takeoff_velocity": 0.5}
+    # balance judged while the ground carries 20 % of the weight: the paper's heuristic plans keep
+    # their ZMP on the sole then (at the default 10 % they violate it, as the verdict test shows)
+    base = {"name": "t", "robot": ROBOT, "takeoff_velocity": 0.5,
+            "metrics": {"zmp_force_threshold": 0.2}}
     data = {"name": "t", "base": base, "axes": axes, **fields}
     if variants is not None:
         data["variants"] = variants
@@ -285,7 +288,7 @@ def test_a_failing_point_is_recorded_and_the_rest_succeed(tmp_path):
     result = run_sweep(sweep, tmp_path / "out", workers=2)
     outcomes = {key: record.outcome for key, record in result.records.items()}
     assert outcomes == {(v, k): o for v in HEURISTICS
-                        for k, o in enumerate(["ok", "error", "ok", "over_limits"])}
+                        for k, o in enumerate(["ok", "error", "ok", "violates"])}
     error = result.records[("heuristic", 1)]
     assert "takeoff_velocity_y: the heuristic holds y_CoM fixed" in error.reason
     assert "got 0.05" in error.reason and not error.row
@@ -298,7 +301,7 @@ def test_a_failing_point_is_recorded_and_the_rest_succeed(tmp_path):
     assert rows[("heuristic", 1)]["outcome"] == "error" and rows[("heuristic", 1)]["reason"]
     assert rows[("heuristic", 3)]["feasible"] == "False" and rows[("heuristic", 0)]["feasible"] == "True"
     assert not (tmp_path / "out" / "points" / "heuristic" / "0001" / "summary.json").exists()
-    assert result.counts() == {"ok": 4, "error": 2, "over_limits": 2} and result.complete
+    assert result.counts() == {"ok": 4, "error": 2, "violates": 2} and result.complete
 
 
 def test_optimizer_failures_are_recorded_with_the_diagnosis(tmp_path):
@@ -449,7 +452,7 @@ def test_table_report_and_figures(local_run):
     report = (out / "report.md").read_text()
     assert "| heuristic | 4 | 4 | 0 | 0 | 0 |" in report
     optimized = [r for r in rows if r["variant"] == "optimized"]
-    assert {r["outcome"] for r in optimized} <= {"ok", "over_limits"}   # it plans every point
+    assert {r["outcome"] for r in optimized} <= {"ok", "violates"}   # it plans every point
     assert max(float(r["limits.torque_ratio"]) for r in optimized) < 1.0 < max(
         float(r["limits.torque_ratio"]) for r in rows if r["variant"] == "heuristic")
     assert sorted(p.name for p in (out / "figures").iterdir()) == [
@@ -468,3 +471,18 @@ def test_a_sweep_can_simulate_every_point(tmp_path):
     assert all(row["sim.check.takeoff_time"] == "True" for row in rows)
     assert all(float(row["sim.takeoff_time"]) > 0 for row in rows)
     assert (tmp_path / "out" / "points" / "heuristic" / "0001" / "simulation.json").is_file()
+
+
+def test_feasible_is_the_verdict(tmp_path):
+    """At the default threshold the paper's heuristic plan is planned, but its ZMP leaves the sole:
+    not feasible; the optimizer's plan of the same point is."""
+    data = sweep_data([{"field": "tilt", "values": [0.0]}], variants=["heuristic", "optimized"])
+    data["base"].pop("metrics")
+    result = run_sweep(sweep_from_data(data, "verdict.yaml"), tmp_path / "out",
+                       executor="serial", figures=False)
+    heuristic, optimized = result.records[("heuristic", 0)], result.records[("optimized", 0)]
+    assert heuristic.outcome == "violates" and not heuristic.feasible
+    assert heuristic.reason.startswith("the ZMP lies 34.19 mm outside the sole")
+    assert optimized.outcome == "ok" and optimized.feasible
+    rows = {r["variant"]: r for r in table(tmp_path / "out")}
+    assert rows["heuristic"]["feasible"] == "False" and rows["heuristic"]["verdict.ok"] == "False"

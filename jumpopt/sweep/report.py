@@ -153,7 +153,7 @@ def figure_feasibility(result: SweepResult) -> Any | None:
                 continue
             if record.outcome in USABLE:
                 ratio[j, i] = record.limits["torque_ratio"]
-                if record.outcome == "over_limits" and ratio[j, i] <= 1.0:
+                if record.outcome == "violates" and ratio[j, i] <= 1.0:
                     other_limit.append((x[i], y[j]))
             else:
                 failed.append((x[i], y[j]))
@@ -166,7 +166,7 @@ def figure_feasibility(result: SweepResult) -> Any | None:
             panel.plot(*zip(*failed, strict=True), "kx", ms=5, label="planner failed")
         if other_limit:
             panel.plot(*zip(*other_limit, strict=True), "o", mfc="none", mec="k", ms=4,
-                       label="over a speed or position limit")
+                       label="within the torque limits, violates another check")
         _legend(panel, loc="upper left")
         panel.set_title(f"{variant.name}: {feasible}/{sweep.point_count} feasible", fontsize=10)
         panel.set_xlabel(first.label)

@@ -40,6 +40,7 @@ import numpy as np
 
 from ..errors import JumpoptError
 from ..fileio import json_text
+from ..judge import with_verdict
 from ..planners import FunctionPlanner, Planner, make_planner
 from ..problem import problem_from_data
 from ..result import SOLUTION_FILE, SUMMARY_FILE, TRAJECTORY_FILE, PlanResult
@@ -47,13 +48,6 @@ from ..simreport import SIMULATION_FILE
 from .pools import WorkerPool, worker_pool
 from .spec import Sweep
 from .store import USABLE, PointRecord, SweepStore
-
-#: A plan counts as over a torque or speed limit when it exceeds it by more than this fraction,
-#: and over a position limit by more than POSITION_TOLERANCE [rad]: the solver's accuracy, no
-#: more. (The optimizer enforces the limits at its knots; its dense trajectory between the knots
-#: can overshoot an active bound, and such a plan is reported as over the limit, with the amount.)
-LIMIT_TOLERANCE = 1e-6
-POSITION_TOLERANCE = 1e-6
 
 TaskKey = tuple[str, int]
 
@@ -93,31 +87,15 @@ def limit_usage(result: PlanResult) -> dict[str, float | None]:
             "actuator_ratio": actuator, "position_excess": excess}
 
 
-def classify(result: PlanResult, limits: dict[str, float | None]) -> tuple[str, str]:
-    """The outcome of a returned plan and its reason (see :data:`jumpopt.sweep.store.OUTCOMES`)."""
+def classify(result: PlanResult) -> tuple[str, str]:
+    """The outcome of a returned plan and its reason (see :data:`jumpopt.sweep.store.OUTCOMES`):
+    ``failed`` with the planner's message, ``violates`` with the messages of its verdict
+    (:func:`jumpopt.judge.plan_verdict`), else ``ok``."""
     if not result.success:
         return "failed", result.message or result.status
-    problems = []
-    joints = [link.joint for link in result.problem.robot.links]
-    for name, unit, column, bound in (("torque", "N·m", result.trajectory.tau, "torque"),
-                                      ("speed", "rad/s", result.trajectory.qd, "velocity")):
-        peaks = np.abs(column).max(axis=0)
-        for joint, peak, link in zip(joints, peaks, result.problem.robot.links, strict=True):
-            limit = getattr(link.limits, bound)
-            if peak > limit * (1.0 + LIMIT_TOLERANCE):
-                problems.append(f"{joint} {name} {peak:.4g} {unit} exceeds its limit {limit:.4g} {unit}")
-    if (limits["actuator_ratio"] or 0.0) > 1.0 + LIMIT_TOLERANCE:
-        problems.append(f"the torque exceeds the actuator's torque-speed line "
-                        f"({limits['actuator_ratio']:.4g} of it)")
-    for joint, link, low, high in zip(joints, result.problem.robot.links,
-                                      result.trajectory.q.min(axis=0),
-                                      result.trajectory.q.max(axis=0), strict=True):
-        lower, upper = link.limits.position
-        excess = max(lower - low, high - upper)
-        if excess > POSITION_TOLERANCE:
-            problems.append(f"{joint} angle leaves its limits [{lower:.4g}, {upper:.4g}] rad "
-                            f"by {excess:.3g} rad")
-    return ("over_limits", "; ".join(problems)) if problems else ("ok", "")
+    if result.verdict is not None and not result.verdict.ok:
+        return "violates", "; ".join(result.verdict.lines())
+    return "ok", ""
 
 
 def _warm_start(session: Planner, payload: dict[str, Any] | None) -> PlanResult | None:
@@ -145,10 +123,11 @@ def solve_point(task: dict[str, Any]) -> dict[str, Any]:
         start = time.perf_counter()
         result = session.solve(problem, warm_start=warm)
         answer["solve_time"] = time.perf_counter() - start
+        result = with_verdict(result)
     except JumpoptError as exc:
         return {**answer, "outcome": "error", "reason": str(exc)}
     limits = limit_usage(result)
-    outcome, reason = classify(result, limits)
+    outcome, reason = classify(result)
     files = {TRAJECTORY_FILE: result.trajectory.to_csv(), SUMMARY_FILE: json_text(result.summary()),
              SOLUTION_FILE: json_text(result.solution) if result.solution is not None else None}
     row = result.flat_row()

@@ -38,14 +38,15 @@ from .spec import Sweep
 MANIFEST_FILE = "sweep.json"
 RECORD_FILE = "point.json"
 TABLE_FILE = "sweep.csv"
-#: Outcomes of a point. ``ok``: planned within the robot's joint limits; ``over_limits``: planned,
-#: but the plan exceeds a torque, speed or position limit (the heuristic does not enforce them);
+#: Outcomes of a point. ``ok``: planned, and the plan's verdict holds (every check of
+#: :mod:`jumpopt.verdict`: joint limits, actuator envelope, friction, ZMP, N ≥ 0, flight and
+#: touchdown); ``violates``: planned, but the plan violates a check (the reason lists them);
 #: ``failed``: the planner returned ``success=False`` (infeasible, solver failure); ``error``: the
 #: planner rejected the problem (a ProblemError, e.g. an unreachable posture); ``crash``: anything
 #: else went wrong in the worker (recorded with its traceback, retried on a restart).
-OUTCOMES = ("ok", "over_limits", "failed", "error", "crash")
+OUTCOMES = ("ok", "violates", "failed", "error", "crash")
 #: Outcomes whose result may seed a neighbour's solve (warm start).
-USABLE = ("ok", "over_limits")
+USABLE = ("ok", "violates")
 
 
 @dataclass(frozen=True)
@@ -73,7 +74,7 @@ class PointRecord:
 
     @property
     def feasible(self) -> bool:
-        """Planned successfully and within every joint limit of the robot."""
+        """Planned successfully, and the plan's verdict holds (:mod:`jumpopt.verdict`)."""
         return self.outcome == "ok"
 
     def table_row(self) -> dict[str, Any]:
