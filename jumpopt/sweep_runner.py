@@ -43,7 +43,7 @@ from .fileio import json_text
 from .planners import FunctionPlanner, Planner, make_planner
 from .problem import problem_from_data
 from .result import SOLUTION_FILE, SUMMARY_FILE, TRAJECTORY_FILE, PlanResult
-from .simreport import SIMULATION_FILE
+from .sim import SIMULATION_FILE
 from .sweep import Sweep
 from .sweep_pools import WorkerPool, worker_pool
 from .sweep_store import USABLE, PointRecord, SweepStore

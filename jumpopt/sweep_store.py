@@ -32,7 +32,7 @@ from . import __version__
 from .errors import ProblemError, ResultError
 from .fileio import rows_csv, write_json, write_text
 from .result import SOLUTION_FILE, SUMMARY_FILE, TRAJECTORY_FILE, PlanResult
-from .simreport import SIMULATION_FILE
+from .sim import SIMULATION_FILE
 from .sweep import Sweep
 
 MANIFEST_FILE = "sweep.json"

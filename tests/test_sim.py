@@ -18,7 +18,7 @@ from jumpopt.planners import make_planner, solve
 from jumpopt.problem import load_problem
 from jumpopt.robot import load_robot
 from jumpopt.sim import PlanReference, SimulationSettings, simulate_result
-from jumpopt.simreport import FIGURE_FILE, SIMULATION_FILE, TRACE_COLUMNS, TRACE_FILE
+from jumpopt.sim.measures import FIGURE_FILE, SIMULATION_FILE, TRACE_COLUMNS, TRACE_FILE
 
 FLAT, SLOPE = PROBLEMS / "paper" / "case03.yaml", PROBLEMS / "paper" / "case01.yaml"
 

@@ -1,31 +1,31 @@
-"""The simulation figure: planned against simulated motion, for one :class:`SimulationReport`.
+"""The simulation figure: planned against simulated motion of one run.
 
 Passive: :func:`simulation_figure` returns a matplotlib Figure (Agg canvas, no ``pyplot`` state,
-nothing shown); :meth:`SimulationReport.write` saves it. matplotlib is imported here, lazily.
+nothing shown); :meth:`jumpopt.sim.report.SimulationReport.write` saves it. matplotlib is imported
+here, lazily.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from collections.abc import Sequence
 
 import numpy as np
 
-from .robot import JOINTS
-
-if TYPE_CHECKING:
-    from .simreport import SimulationReport
+from ..result import PlanResult
+from ..robot import JOINTS
+from .measures import Check, SimulationMeasures, SimulationTrace
 
 _COLORS = ("tab:blue", "tab:orange", "tab:green")
 
 
-def simulation_figure(report: SimulationReport):
+def simulation_figure(result: PlanResult, trace: SimulationTrace, m: SimulationMeasures,
+                      checks: Sequence[Check], friction: float):
     """Four panels over time (t = 0 at the start of the push-off): CoM height, joint angles,
     ground reaction normal and tangential to the plane, and the centre of pressure against the
     sole's extent. Dashed: the plan (and its ballistic CoM after take-off); solid: MuJoCo."""
     from matplotlib.figure import Figure
 
-    plan, trace, m = report.plan.trajectory, report.trace, report.measures
-    problem = report.plan.problem
+    plan, problem = result.trajectory, result.problem
     figure = Figure(figsize=(9.0, 9.5), layout="constrained")
     axes = figure.subplots(4, 1, sharex=True)
     shown = trace.t >= -0.02
@@ -80,9 +80,9 @@ def simulation_figure(report: SimulationReport):
             axis.axvline(m.touchdown_time, color="tab:red", lw=0.8, ls=":")
         axis.grid(alpha=0.3)
         axis.legend(fontsize=7, loc="best")
-    verdict = "all checks pass" if report.passed else "fails: " + ", ".join(
-        c.name for c in report.checks if not c.passed)
-    figure.suptitle(f"{problem.name or 'plan'} ({report.plan.method}), φ = {problem.tilt:.4g} rad, "
-                    f"μ = {report.friction:g}: {verdict}\nvertical lines: take-off planned (black "
+    failed = [c.name for c in checks if not c.passed]
+    verdict = "fails: " + ", ".join(failed) if failed else "all checks pass"
+    figure.suptitle(f"{problem.name or 'plan'} ({result.method}), φ = {problem.tilt:.4g} rad, "
+                    f"μ = {friction:g}: {verdict}\nvertical lines: take-off planned (black "
                     "dashed), simulated (red), touchdown (red dotted)", fontsize=9)
     return figure
