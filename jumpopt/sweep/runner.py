@@ -44,7 +44,7 @@ from ..judge import with_verdict
 from ..planners import FunctionPlanner, Planner, make_planner
 from ..problem import problem_from_data
 from ..result import SOLUTION_FILE, SUMMARY_FILE, TRAJECTORY_FILE, PlanResult
-from ..simreport import SIMULATION_FILE
+from ..sim import SIMULATION_FILE
 from .pools import WorkerPool, worker_pool
 from .spec import Sweep
 from .store import USABLE, PointRecord, SweepStore
