@@ -13,20 +13,19 @@ from __future__ import annotations
 
 import math
 import time
-import warnings
 from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
+from . import solvercache
 from .collocation import CollocationNLP, Structure
 from .errors import ProblemError
 from .flight import paper_landing_estimate
 from .fulljump import JumpNLP
 from .heuristic import HeuristicPlan, backward_differences
 from .interpolation import dense_states
-from .jit import CompilerUnavailable, compiled_solver
 from .metrics import PAPER_MARGIN_FRACTION, evaluate_samples, summarize, threshold_crossings
 from .phased import assemble, crouch_posture, phase_bounds, phase_guess, phase_parameters
 from .problem import JumpProblem
@@ -103,18 +102,10 @@ class CollocationPlanner:
         options = _solver_options(problem, warm)
         key = (nlp.structure, repr(sorted(options.items())))
         if key not in self._solvers:
-            solver = None
-            if settings.jit:
-                try:
-                    solver = compiled_solver(nlp, settings.solver, options)
-                except CompilerUnavailable as exc:
-                    warnings.warn(f"{exc}; using interpreted evaluation", stacklevel=2)
-            if solver is None:
-                extra = {"expand": True}
-                if settings.solver == "fatrop":
-                    extra.update(structure_detection="auto", equality=nlp.equality)
-                solver = ca.nlpsol("collocation", settings.solver, nlp.nlp(), {**options, **extra})
-            self._solvers[key] = solver
+            extra = ({"structure_detection": "auto", "equality": nlp.equality}
+                     if settings.solver == "fatrop" else None)
+            self._solvers[key] = solvercache.solver(nlp.structure.key(), nlp.nlp(), settings.solver,
+                                                    options, extra, jit=settings.jit)
         return self._solvers[key]
 
     # -- solving -------------------------------------------------------------------------------

@@ -13,6 +13,15 @@ REPO = Path(__file__).resolve().parents[1]
 PROBLEMS = REPO / "problems"
 
 
+@pytest.fixture(scope="session", autouse=True)
+def solver_cache(tmp_path_factory):
+    """Every test (and every process it starts) keeps built solvers in a folder of this session,
+    never in the user's cache."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("JUMPOPT_CACHE_DIR", str(tmp_path_factory.mktemp("solver_cache")))
+        yield
+
+
 @pytest.fixture(scope="session")
 def robot() -> RobotSpec:
     return load_robot("miyadaira2018")

@@ -1,0 +1,275 @@
+"""NLP solvers built once per structure, kept in this process and on disk.
+
+A solver is an ``nlpsol`` around one NLP (CasADi ``x``, ``p``, ``f``, ``g``) and one option set.
+Building it (expanding the NLP to SX, generating its gradient, constraint Jacobian and Lagrangian
+Hessian) costs far more than a solve, so :func:`solver` looks it up, in this order:
+
+1. **this process**: the derivative functions of the NLP's structure, kept per entry key. IPOPT
+   takes them as options (``grad_f``, ``jac_g``, ``hess_lag``), so the cold and the warm solver of
+   one structure (different IPOPT options) share one set of derivative functions; FATROP takes no
+   such options and keeps one whole solver per option set;
+2. **the disk cache** (:func:`cache_folder`): an entry of the same key, written by an earlier
+   process — CasADi's serialization of those functions (IPOPT), of the whole solver (FATROP), or
+   the compiled library of the NLP (``jit``: see :mod:`jumpopt.jit`);
+3. **building** it, then storing the entry.
+
+The entry key is a SHA-256 over the caller's structure key (what the NLP depends on: stages, knots,
+scheme, dynamics form, robot constants, objective terms), the solver, the evaluation (interpreted
+or compiled), the CasADi version and a fingerprint of jumpopt's own source, so an entry is never
+used by another CasADi, another jumpopt or another NLP. An entry is two files: ``KEY.json``, its
+header (format, key, CasADi version, the payload's file name, length and SHA-256), and the payload
+``KEY-SHA.casadi`` (or ``.so``). Both are written to a temporary file and moved into place with
+:func:`os.replace`, so processes filling one entry at once leave one good entry. An entry whose
+header or payload does not check out (truncated, other version, other key, unreadable), or whose
+functions disagree with the NLP at a probe point, is rebuilt and overwritten, never used.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+import warnings
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from . import __version__
+from .jit import CACHE_VARIABLE, CompilerUnavailable, compile_library
+
+#: Version of the entry layout; an entry of another layout is rebuilt.
+ENTRY_FORMAT = 1
+#: Options of every IPOPT solver built here: no gradient of the Lagrangian with respect to ``p`` (the
+#: solver's ``lam_p`` output, which jumpopt does not use; building it took a quarter of a solver's
+#: build), the solution being otherwise bit for bit the same. FATROP needs that gradient.
+CHEAP_OPTIONS = {"no_nlp_grad": True, "calc_lam_p": False}
+#: The derivative functions IPOPT accepts as options, by option name and nlpsol function name.
+_DERIVATIVES = {"grad_f": "nlp_grad_f", "jac_g": "nlp_jac_g", "hess_lag": "nlp_hess_l"}
+
+_derivatives: dict[str, list[ca.Function]] = {}      # entry key -> [F, grad_f, jac_g, hess_lag]
+_solvers: dict[str, ca.Function] = {}                # entry key (with options) -> whole solver
+_source_digest: list[str] = []
+
+
+def cache_folder() -> Path:
+    """Where built solvers are kept: ``$JUMPOPT_CACHE_DIR``, else ``~/.cache/jumpopt/nlp``."""
+    configured = os.environ.get(CACHE_VARIABLE)
+    return Path(configured) if configured else Path.home() / ".cache" / "jumpopt" / "nlp"
+
+
+def source_fingerprint() -> str:
+    """SHA-256 (16 hex digits) of jumpopt's Python source, so edited code never loads an entry
+    built by other code."""
+    if not _source_digest:
+        digest = hashlib.sha256()
+        root = Path(__file__).resolve().parent
+        for path in sorted(root.rglob("*.py")):
+            digest.update(path.relative_to(root).as_posix().encode() + b"\0")
+            digest.update(path.read_bytes() + b"\0")
+        _source_digest.append(digest.hexdigest()[:16])
+    return _source_digest[0]
+
+
+def entry_key(structure: str, plugin: str, jit: bool) -> str:
+    """The key of a cache entry (32 hex digits): see the module docstring."""
+    parts = {"structure": structure, "solver": plugin, "jit": jit, "casadi": ca.__version__,
+             "jumpopt": __version__, "source": source_fingerprint(), "format": ENTRY_FORMAT}
+    return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()[:32]
+
+
+def solver(structure: str, nlp: dict[str, ca.MX], plugin: str, options: dict[str, Any],
+           structure_options: dict[str, Any] | None = None, jit: bool = False) -> ca.Function:
+    """A ready ``nlpsol`` of ``nlp`` for ``plugin`` (``ipopt`` or ``fatrop``) and ``options``.
+
+    ``structure`` is the caller's key of everything the NLP depends on (two NLPs of one key must
+    be the same NLP); ``structure_options`` are solver options that follow from the NLP itself
+    (FATROP's ``structure_detection`` and ``equality``) and take part in the entry; ``jit``
+    evaluates compiled code (falling back, with a warning, to interpreted evaluation when no C
+    compiler works).
+    """
+    structure_options = structure_options or {}
+    if plugin == "ipopt":
+        options = {**options, **CHEAP_OPTIONS}
+    if jit:
+        try:
+            return _compiled(structure, nlp, plugin, options)
+        except CompilerUnavailable as exc:
+            warnings.warn(f"{exc}; using interpreted evaluation", stacklevel=3)
+    if plugin == "ipopt" and not structure_options:
+        functions = _ipopt_functions(entry_key(structure, plugin, False), nlp, options)
+        nlp_function, *derivatives = functions
+        shared = dict(zip(_DERIVATIVES, derivatives, strict=True))
+        return ca.nlpsol("collocation", plugin, nlp_function, {**options, **shared})
+    return _whole_solver(structure, nlp, plugin, {**options, **structure_options})
+
+
+def clear_memory() -> None:
+    """Forget the solvers kept in this process (the disk cache stays)."""
+    _derivatives.clear()
+    _solvers.clear()
+
+
+# -- the three kinds of entry ---------------------------------------------------------------------
+def _ipopt_functions(key: str, nlp: dict[str, ca.MX], options: dict[str, Any]) -> list[ca.Function]:
+    """[F: (x, p) -> (f, g) in SX, grad_f, jac_g, hess_lag] of ``nlp``, from memory, disk or built."""
+    if key in _derivatives:
+        return _derivatives[key]
+    folder = cache_folder()
+    functions = _load_functions(folder, key)
+    if functions is not None and not _agrees(nlp, functions[0]):
+        functions = None
+    if functions is None:
+        functions = build_functions(nlp, options)
+        _store_functions(folder, key, functions)
+    _derivatives[key] = functions
+    return functions
+
+
+def build_functions(nlp: dict[str, ca.MX], options: dict[str, Any]) -> list[ca.Function]:
+    """Expand ``nlp`` to SX and generate its derivatives: [F: (x, p) -> (f, g), grad_f, jac_g,
+    hess_lag] (the slow step that the caches avoid)."""
+    nlp_function = _nlp_function(nlp).expand()
+    built = ca.nlpsol("collocation", "ipopt", nlp_function, options)
+    return [nlp_function, *(built.get_function(name) for name in _DERIVATIVES.values())]
+
+
+def _whole_solver(structure: str, nlp: dict[str, ca.MX], plugin: str,
+                  options: dict[str, Any]) -> ca.Function:
+    """A whole serialized solver per option set (FATROP takes no derivative functions)."""
+    options = {**options, "expand": True}
+    key = entry_key(structure + "|" + repr(sorted(options.items())), plugin, False)
+    if key not in _solvers:
+        folder = cache_folder()
+        loaded = _load_functions(folder, key)
+        if loaded is not None and _agrees(nlp, _nlp_of(loaded[0])):
+            _solvers[key] = loaded[0]
+        else:
+            _solvers[key] = ca.nlpsol("collocation", plugin, nlp, options)
+            _store_functions(folder, key, [_solvers[key]])
+    return _solvers[key]
+
+
+def _compiled(structure: str, nlp: dict[str, ca.MX], plugin: str,
+              options: dict[str, Any]) -> ca.Function:
+    """An nlpsol evaluating the compiled library of ``nlp`` (compiled once per entry key)."""
+    key = entry_key(structure, plugin, True)
+    folder = cache_folder()
+    library = _entry_payload(folder, key, ".so")
+    if library is not None and not _agrees(nlp, ca.external("nlp_g", str(library)), compiled=True):
+        library = None
+    if library is None:
+        def template() -> ca.Function:
+            return ca.nlpsol("collocation_template", plugin, nlp, {**options, "expand": False})
+        with tempfile.TemporaryDirectory(dir=_ensure(folder)) as scratch:
+            built = compile_library(template, Path(scratch))
+            library = _store_payload(folder, key, built, ".so")
+    return ca.nlpsol("collocation", plugin, str(library), options)
+
+
+# -- checks ---------------------------------------------------------------------------------------
+def _nlp_function(nlp: dict[str, ca.MX]) -> ca.Function:
+    return ca.Function("nlp", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]], ["x", "p"], ["f", "g"])
+
+
+def _nlp_of(solver_function: ca.Function) -> ca.Function:
+    """(x, p) -> (f, g) of a (loaded) nlpsol."""
+    f, g = solver_function.get_function("nlp_f"), solver_function.get_function("nlp_g")
+    x, p = ca.MX.sym("x", f.sparsity_in(0)), ca.MX.sym("p", f.sparsity_in(1))
+    return ca.Function("nlp", [x, p], [f(x, p), g(x, p)], ["x", "p"], ["f", "g"])
+
+
+def _agrees(nlp: dict[str, ca.MX], loaded: ca.Function, compiled: bool = False) -> bool:
+    """Whether a loaded (x, p) -> (f, g) (or g alone, ``compiled``) is ``nlp``'s at a probe point."""
+    reference = _nlp_function(nlp)
+    sizes = [reference.sparsity_in(i).shape for i in range(2)]
+    if [loaded.sparsity_in(i).shape for i in range(min(loaded.n_in(), 2))] != sizes:
+        return False
+    rng = np.random.default_rng(20_240_601)
+    x, p = (rng.uniform(0.2, 0.8, shape[0]) for shape in sizes)
+    expected = [np.asarray(value).ravel() for value in reference(x, p)]
+    got = [np.asarray(value).ravel() for value in loaded(x, p)]
+    if compiled:
+        expected = expected[1:]
+    return len(got) == len(expected) and all(
+        a.shape == b.shape and np.allclose(a, b, rtol=1e-8, atol=1e-10, equal_nan=True)
+        for a, b in zip(expected, got, strict=True))
+
+
+# -- entries on disk ------------------------------------------------------------------------------
+def _ensure(folder: Path) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder
+
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with path.open("rb") as stream:
+        for block in iter(lambda: stream.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _entry_payload(folder: Path, key: str, suffix: str) -> Path | None:
+    """The payload file of entry ``key`` if its header and payload check out, else None."""
+    try:
+        header = json.loads((folder / f"{key}.json").read_text(encoding="utf-8"))
+        if not isinstance(header, dict):
+            return None
+        payload = folder / str(header["payload"])
+        valid = (header.get("format") == ENTRY_FORMAT and header.get("key") == key
+                 and header.get("casadi") == ca.__version__ and payload.suffix == suffix
+                 and payload.parent == folder and payload.stat().st_size == header["length"]
+                 and _sha256(payload) == header["sha256"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return payload if valid else None
+
+
+def _load_functions(folder: Path, key: str) -> list[ca.Function] | None:
+    payload = _entry_payload(folder, key, ".casadi")
+    if payload is None:
+        return None
+    try:
+        loaded = ca.FileDeserializer(str(payload)).unpack()
+    except RuntimeError:
+        return None
+    functions = loaded if isinstance(loaded, list) else [loaded]
+    if not all(isinstance(item, ca.Function) for item in functions):
+        return None
+    return functions
+
+
+def _store_functions(folder: Path, key: str, functions: list[ca.Function]) -> None:
+    """Serialize ``functions`` as entry ``key`` (best effort: an unwritable cache is skipped)."""
+    try:
+        with tempfile.TemporaryDirectory(dir=_ensure(folder)) as scratch:
+            path = Path(scratch) / "payload.casadi"
+            serializer = ca.FileSerializer(str(path))
+            serializer.pack(functions)
+            del serializer                                  # flushes and closes the file
+            _store_payload(folder, key, path, ".casadi")
+    except OSError as exc:
+        warnings.warn(f"solver cache {folder} is not writable ({exc}); not stored", stacklevel=4)
+
+
+def _store_payload(folder: Path, key: str, built: Path, suffix: str) -> Path:
+    """Move ``built`` into place as entry ``key``'s payload, then write its header (atomically)."""
+    sha = _sha256(built)
+    payload = folder / f"{key}-{sha[:16]}{suffix}"
+    os.replace(built, payload)
+    header = {"format": ENTRY_FORMAT, "key": key, "casadi": ca.__version__,
+              "jumpopt": __version__, "payload": payload.name,
+              "length": payload.stat().st_size, "sha256": sha}
+    _atomic_write(folder / f"{key}.json", json.dumps(header, indent=1))
+    return payload
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    handle, partial = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    with os.fdopen(handle, "w", encoding="utf-8") as stream:
+        stream.write(text)
+    os.chmod(partial, 0o644)
+    os.replace(partial, path)
