@@ -1,0 +1,189 @@
+"""Benchmark of process start, solver builds and the solver cache, as ratios to references
+measured in the same run.
+
+Every figure is the median of interleaved repeats (one repeat runs every configuration once, in
+turn, so a change of the machine's load touches them all alike) and is printed beside its
+reference:
+
+* process times (new ``python`` processes): ``python -c "import casadi, numpy"`` is the reference;
+  ``jumpopt --help``, ``import jumpopt.optimizer`` and ``jumpopt solve problems/optimized/case03.yaml``
+  with an empty solver cache (builds and stores the solver) and with a filled one (loads it);
+* in-process solver preparation for case 03 (N = 50, IPOPT): building a cold and a warm solver as
+  before the cache (two ``nlpsol`` with ``expand``, each deriving its own functions) is the
+  reference; the cache building one set of functions for both, and loading it from disk;
+* the 41-point, 3-planner sweep ``problems/sweeps/paper_tilt.yaml`` with 2 workers and warm starts
+  (process start, worker spawn and writing included, figures left out), with an empty cache as the
+  reference and a filled one (its workers load the solver instead of building it).
+
+Run from the repository root: ``python benchmarks/bench_process.py [--repeats 5]
+[--sweep-repeats 3] [--json results/benchmarks/bench_process.json]``. The machine (CPU, cores) and
+its load average before and after are printed and stored: other processes inflate the times.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+CASE = REPO / "problems" / "optimized" / "case03.yaml"
+SWEEP = REPO / "problems" / "sweeps" / "paper_tilt.yaml"
+CACHE_VARIABLE = "JUMPOPT_CACHE_DIR"
+
+
+def machine() -> dict[str, object]:
+    cpu = next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text()
+                .splitlines() if line.startswith("model name")), platform.processor())
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+            "load_average": list(os.getloadavg())}
+
+
+def process_time(command: list[str], cache: Path) -> float:
+    """Wall time [s] of one process run from the repository root with solver cache ``cache``."""
+    env = {**os.environ, CACHE_VARIABLE: str(cache)}
+    start = time.perf_counter()
+    subprocess.run(command, cwd=REPO, env=env, check=True, capture_output=True)
+    return time.perf_counter() - start
+
+
+def interleaved(configurations: dict[str, Callable[[], float]], repeats: int) -> dict[str, float]:
+    """Median of each configuration's times over ``repeats`` rounds, each round running every
+    configuration once in turn."""
+    samples: dict[str, list[float]] = {name: [] for name in configurations}
+    for _ in range(repeats):
+        for name, run in configurations.items():
+            samples[name].append(run())
+    return {name: statistics.median(values) for name, values in samples.items()}
+
+
+def process_figures(scratch: Path, repeats: int) -> dict[str, float]:
+    python = sys.executable
+    solve = [python, "-m", "jumpopt", "solve", str(CASE), "--out", str(scratch / "out")]
+    filled = scratch / "filled"
+    process_time(solve, filled)                                      # fill it once, untimed
+    counter = iter(range(10**6))
+
+    def empty() -> Path:
+        return scratch / f"empty{next(counter)}"
+
+    return interleaved({
+        "bare import casadi, numpy": lambda: process_time(
+            [python, "-c", "import casadi, numpy"], filled),
+        "jumpopt --help": lambda: process_time([python, "-m", "jumpopt", "--help"], filled),
+        "import jumpopt.optimizer": lambda: process_time(
+            [python, "-c", "import jumpopt.optimizer"], filled),
+        "jumpopt solve case03, empty cache": lambda: process_time(solve, empty()),
+        "jumpopt solve case03, filled cache": lambda: process_time(solve, filled),
+    }, repeats)
+
+
+def preparation_figures(scratch: Path, repeats: int) -> dict[str, float]:
+    """In-process preparation of case 03's cold and warm IPOPT solvers (N = 50)."""
+    sys.path.insert(0, str(REPO))
+    import casadi as ca
+
+    from jumpopt import solvercache
+    from jumpopt.optimizer import CollocationPlanner, _solver_options
+    from jumpopt.problem import load_problem
+
+    problem = load_problem(CASE)
+    nlp = CollocationPlanner().nlp(problem)
+    options = [_solver_options(problem, warm) for warm in (False, True)]
+    counter = iter(range(10**6))
+
+    def previous() -> float:
+        start = time.perf_counter()
+        for option in options:
+            ca.nlpsol("collocation", "ipopt", nlp.nlp(), {**option, "expand": True})
+        return time.perf_counter() - start
+
+    def cached(folder: Callable[[], Path]) -> Callable[[], float]:
+        def run() -> float:
+            os.environ[CACHE_VARIABLE] = str(folder())
+            solvercache.clear_memory()
+            start = time.perf_counter()
+            for option in options:
+                solvercache.solver(nlp.structure.key(), nlp.nlp(), "ipopt", option)
+            return time.perf_counter() - start
+        return run
+
+    filled = scratch / "prepared"
+    cached(lambda: filled)()
+    return interleaved({
+        "cold + warm solver, each built (before the cache)": previous,
+        "cold + warm solver, one build shared, stored": cached(
+            lambda: scratch / f"build{next(counter)}"),
+        "cold + warm solver, loaded from disk": cached(lambda: filled),
+    }, repeats)
+
+
+def sweep_figures(scratch: Path, repeats: int) -> dict[str, float]:
+    def command(out: Path) -> list[str]:
+        return [sys.executable, "-m", "jumpopt", "sweep", str(SWEEP), "--out", str(out),
+                "--workers", "2", "--quiet", "--no-figures"]
+
+    filled = scratch / "sweep_filled"
+    process_time(command(scratch / "sweep_fill"), filled)
+    counter = iter(range(10**6))
+
+    def run(cache: Callable[[], Path]) -> Callable[[], float]:
+        return lambda: process_time(command(scratch / f"sweep{next(counter)}"), cache())
+
+    return interleaved({
+        "paper_tilt sweep, 2 workers, empty cache": run(
+            lambda: scratch / f"sweep_empty{next(counter)}"),
+        "paper_tilt sweep, 2 workers, filled cache": run(lambda: filled),
+    }, repeats)
+
+
+def report(title: str, figures: dict[str, float], reference: str) -> list[str]:
+    base = figures[reference]
+    lines = [f"{title} (reference: {reference})"]
+    for name, value in figures.items():
+        lines.append(f"  {name:<52} {value * 1e3:9.1f} ms  {value / base:6.2f}x")
+    return lines
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--sweep-repeats", type=int, default=3)
+    parser.add_argument("--json", default=str(REPO / "results" / "benchmarks" /
+                                              "bench_process.json"))
+    args = parser.parse_args()
+    before = machine()
+    with tempfile.TemporaryDirectory() as folder:
+        scratch = Path(folder)
+        processes = process_figures(scratch, args.repeats)
+        preparation = preparation_figures(scratch, args.repeats)
+        sweeps = sweep_figures(scratch, args.sweep_repeats)
+    after = os.getloadavg()
+    lines = [f"machine: {before['cpu']}, {before['cores']} cores, Python {before['python']}; "
+             f"load average before {before['load_average'][0]:.2f}, after {after[0]:.2f}"]
+    lines += report("process wall time", processes, "bare import casadi, numpy")
+    lines += report("solver preparation, case 03, N = 50, IPOPT", preparation,
+                    "cold + warm solver, each built (before the cache)")
+    sweep_lines = report("sweep wall time", sweeps, "paper_tilt sweep, 2 workers, empty cache")
+    bare = processes["bare import casadi, numpy"]
+    sweep_lines += [f"  {name:<52} {value / bare:9.1f}x the bare import"
+                    for name, value in sweeps.items()]
+    lines += sweep_lines
+    print("\n".join(lines))
+    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.json).write_text(json.dumps({
+        "machine": {**before, "load_average_after": list(after)},
+        "repeats": args.repeats, "sweep_repeats": args.sweep_repeats, "unit": "s (medians)",
+        "process": processes, "preparation": preparation, "sweep": sweeps}, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
