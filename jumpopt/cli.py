@@ -80,10 +80,10 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 def _export_model(args: argparse.Namespace) -> int:
     from .export import MjcfOptions, export_model
-    from .robot import load_robot
+    from .urdf import load_leg
     from .validation import validate
 
-    robot = load_robot(args.robot)
+    robot = load_leg(args.robot)
     fields = {"tilt": args.tilt, "friction": args.friction, "base": args.base}
     options = validate(MjcfOptions, {k: v for k, v in fields.items() if v is not None},
                        "export-model")
@@ -129,7 +129,8 @@ def _add_model_commands(commands) -> None:
     export = commands.add_parser(
         "export-model", help="write the leg as MJCF (with its tilted ground) or URDF")
     export.add_argument("--robot", default="miyadaira2018",
-                        help="robot file, or a built-in robot name (default: miyadaira2018)")
+                        help="robot file, URDF (.urdf), or a built-in robot name (default: "
+                        "miyadaira2018)")
     export.add_argument("--format", required=True, choices=["mjcf", "urdf"])
     export.add_argument("--out", required=True, help="file to write")
     export.add_argument("--tilt", help="the plane's tilt φ (radians, or e.g. 'pi/18', '10 deg')")

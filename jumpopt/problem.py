@@ -28,7 +28,8 @@ from typing import Annotated, Any, Literal
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from .errors import ProblemError
-from .robot import RobotSpec, load_robot
+from .robot import RobotSpec
+from .urdf import load_leg
 from .validation import Angle, StrictModel, check_tilt, load_yaml_mapping, validate
 
 #: Paper sampling (MODEL.md §3): Tables III–IV come from 30 samples with backward differences.
@@ -223,7 +224,7 @@ class JumpProblem(StrictModel):
     def _load_robot(cls, value: Any, info: ValidationInfo) -> Any:
         if isinstance(value, str | Path):
             base = (info.context or {}).get("base_dir")
-            return load_robot(value, base)
+            return load_leg(value, base)
         return value
 
     @field_validator("method")
@@ -326,9 +327,14 @@ class JumpProblem(StrictModel):
         return hashlib.sha256(payload.encode()).hexdigest()[:16]
 
 
+class ItemName(str):
+    """A list item named in a field path by its ``joint`` or ``name`` (``links[knee]``)."""
+
+
 def field_path_steps(path: str) -> list[str | int]:
     """The steps of a field path: ``"robot.links[0].limits.torque"`` -> ``["robot", "links", 0,
-    "limits", "torque"]``; ``KeyError`` names a malformed path."""
+    "limits", "torque"]``; a bracket may name an item instead of indexing it (``links[knee]``, by
+    its ``joint`` or ``name``: an :class:`ItemName` step). ``KeyError`` names a malformed path."""
     steps: list[str | int] = []
     for part in path.split("."):
         name, _, rest = part.partition("[")
@@ -336,13 +342,28 @@ def field_path_steps(path: str) -> list[str | int]:
             steps.append(name)
         while rest:
             index, _, rest = rest.partition("]")
-            if not index.isdigit():
-                raise KeyError(f"{path!r}: {index!r} is not a list index")
-            steps.append(int(index))
+            if index.isdigit():
+                steps.append(int(index))
+            elif index.isidentifier():
+                steps.append(ItemName(index))
+            else:
+                raise KeyError(f"{path!r}: {index!r} is neither a list index nor a joint name")
             rest = rest.lstrip("[")
     if not steps:
         raise KeyError(f"{path!r}: empty field path")
     return steps
+
+
+def _named_item(node: Any, step: ItemName, path: str, where: str) -> int:
+    """The index of the item of list ``node`` whose ``joint`` or ``name`` is ``step``."""
+    if not isinstance(node, list):
+        raise KeyError(f"{path!r}: {where!r} is not a list")
+    names = [item.get("joint", item.get("name")) if isinstance(item, dict) else None
+             for item in node]
+    for k, item in enumerate(node):
+        if isinstance(item, dict) and step in (item.get("joint"), item.get("name")):
+            return k
+    raise KeyError(f"{path!r}: no item named {str(step)!r} at {where!r} (items: {names})")
 
 
 def _walk(data: Any, path: str) -> tuple[Any, str | int]:
@@ -352,12 +373,15 @@ def _walk(data: Any, path: str) -> tuple[Any, str | int]:
     def spelled(upto: int) -> str:
         text = ""
         for step in steps[:upto]:
-            text += f"[{step}]" if isinstance(step, int) else (f".{step}" if text else step)
+            bracket = isinstance(step, int | ItemName)
+            text += f"[{step}]" if bracket else (f".{step}" if text else step)
         return text
 
     node = data
     for depth, step in enumerate(steps):
         where = spelled(depth + 1)
+        if isinstance(step, ItemName):
+            step = _named_item(node, step, path, spelled(depth))
         if isinstance(step, int):
             if not isinstance(node, list) or not 0 <= step < len(node):
                 raise KeyError(f"{path!r}: no item [{step}] at {where!r}")
@@ -409,11 +433,21 @@ def problem_from_data(data: Any, source: str = "problem",
                       base_dir: Path | None = None) -> JumpProblem:
     """Validate a mapping as a :class:`JumpProblem`; ``source`` names it in error messages.
 
-    ``base_dir`` is the folder that a relative ``robot:`` path is resolved against.
+    ``base_dir`` is the folder that a relative ``robot:`` path is resolved against. An
+    ``overrides:`` mapping of field paths to values (``robot.links[knee].limits.torque: 1.0``) is
+    applied to the problem loaded from the other keys, and the result validated again.
     """
     if not isinstance(data, dict):
         raise ProblemError(f"{source}: a problem must be a mapping of keys to values")
-    return validate(JumpProblem, data, source, context={"base_dir": base_dir})
+    overrides = data.get("overrides")
+    if overrides is None:
+        return validate(JumpProblem, data, source, context={"base_dir": base_dir})
+    if not isinstance(overrides, dict) or not all(isinstance(k, str) for k in overrides):
+        raise ProblemError(f"{source}: overrides: must be a mapping of field paths to values, e.g."
+                           " {robot.links[knee].limits.torque: 1.0}")
+    rest = {key: value for key, value in data.items() if key != "overrides"}
+    problem = validate(JumpProblem, rest, source, context={"base_dir": base_dir})
+    return with_overrides(problem, overrides, f"{source}: overrides")
 
 
 def load_problem(path: str | Path) -> JumpProblem:

@@ -152,7 +152,8 @@ def resolve_robot_path(reference: str, relative_to: Path | None = None) -> Path:
     A bare name without a suffix or separator (``miyadaira2018``) names a built-in robot file;
     anything else is a path, relative to ``relative_to`` (the problem file's folder) when not absolute.
     """
-    if "/" not in reference and "\\" not in reference and not reference.endswith((".yaml", ".yml")):
+    suffixed = reference.lower().endswith((".yaml", ".yml", ".urdf"))
+    if "/" not in reference and "\\" not in reference and not suffixed:
         path = BUILTIN_ROBOTS / f"{reference}.yaml"
         if not path.is_file():
             known = sorted(p.stem for p in BUILTIN_ROBOTS.glob("*.yaml"))

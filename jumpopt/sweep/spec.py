@@ -38,6 +38,7 @@ from pydantic import BaseModel, Field, field_validator
 from ..angles import parse_angle
 from ..errors import ProblemError
 from ..problem import (
+    ItemName,
     JumpProblem,
     field_path_steps,
     field_value,
@@ -192,6 +193,8 @@ def is_angle_field(path: str) -> bool:
         if get_origin(annotation) is Annotated:
             annotation = get_args(annotation)[0]
         candidates = _member_models(annotation)
+        if isinstance(step, ItemName):      # links[knee]: every link has the same schema
+            step = 0
         if isinstance(step, int):
             container = next((c for c in candidates if get_origin(c) in (tuple, list)), None)
             if container is None:
