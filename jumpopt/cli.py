@@ -13,7 +13,7 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from . import __version__
+from . import __version__, reference, starter, validate_files
 from .errors import JumpoptError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_VIOLATES = 0, 1, 2, 3
@@ -31,7 +31,7 @@ def _solve(args: argparse.Namespace) -> int:
     from .planners import make_planner
     from .problem import load_problem, with_overrides
 
-    problem = load_problem(Path(args.problem))
+    problem = load_problem(args.problem)
     if args.verbose:
         problem = with_overrides(problem, {"collocation.verbose": True}, str(args.problem))
     result = with_verdict(make_planner(problem.method).solve(problem))
@@ -168,7 +168,7 @@ def _compare(args: argparse.Namespace) -> int:
         raise ProblemError(f"--samples: the dense grid needs at least 2 instants, got {samples}")
     names = [n.strip() for n in args.variants.split(",")] if args.variants else None
     variants = select_variants(names) + tuple(parse_variant(text) for text in args.variant)
-    comparison = compare(load_problem(Path(args.problem)), variants, samples=samples,
+    comparison = compare(load_problem(args.problem), variants, samples=samples,
                          simulate=args.simulate)
     comparison.write(args.out, figures=not args.no_figures)
     codes = []
@@ -236,7 +236,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
 
     solve = commands.add_parser("solve", help="plan one problem file and write its result folder")
-    solve.add_argument("problem", help="problem YAML file")
+    solve.add_argument("problem", help="problem YAML file, or a built-in name (jumpopt list)")
     solve.add_argument("--out", required=True, help="result folder to write")
     solve.add_argument("--verbose", action="store_true", help="show the NLP solver's output")
     solve.set_defaults(run=_solve)
@@ -250,7 +250,8 @@ def build_parser() -> argparse.ArgumentParser:
     comparison = commands.add_parser(
         "compare", help="plan one problem with the heuristic (with and without the y_CoM "
         "adjustment) and the optimizer; judge them by one metric code; write tables and figures")
-    comparison.add_argument("problem", help="problem YAML file (the base of every variant)")
+    comparison.add_argument("problem", help="problem YAML file or built-in name (the base of "
+                            "every variant)")
     comparison.add_argument("--out", required=True, help="comparison folder to write")
     comparison.add_argument("--variants", default=None,
                             help="comma-separated standard variants (default: heuristic,"
@@ -291,6 +292,8 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--no-figures", action="store_true", help="write no figures")
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
     sweep.set_defaults(run=_sweep)
+    for module in (validate_files, starter, reference):
+        module.register(commands)
     return parser
 
 

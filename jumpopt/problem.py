@@ -27,6 +27,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 
+from .catalog import is_builtin_name, resolve_problem
 from .errors import ProblemError
 from .robot import RobotSpec
 from .urdf import load_leg
@@ -451,7 +452,10 @@ def problem_from_data(data: Any, source: str = "problem",
 
 
 def load_problem(path: str | Path) -> JumpProblem:
-    """Load and validate a problem file; the robot path is resolved relative to the file."""
-    path = Path(path)
+    """Load and validate a problem file, or a built-in problem by name (``paper:case01``,
+    :mod:`jumpopt.catalog`); the robot path is resolved relative to the file."""
+    source = str(path)
+    path = resolve_problem(path)
     data = load_yaml_mapping(path, "problem")
-    return problem_from_data(data, str(path), base_dir=path.parent)
+    return problem_from_data(data, source if is_builtin_name(source) else str(path),
+                             base_dir=path.parent)

@@ -64,7 +64,7 @@ def _format_error(error: dict[str, Any]) -> str:
     kind = error["type"]
     where = _format_location(loc)
     if kind == "extra_forbidden":
-        return f"{where}: unknown key (check its spelling; see the schema in docs/)"
+        return f"{where}: unknown key (check its spelling; every field is listed in docs/reference.md)"
     if kind == "missing":
         return f"{where}: required key is missing"
     message = error["msg"]

@@ -36,6 +36,7 @@ import numpy as np
 from pydantic import BaseModel, Field, field_validator
 
 from ..angles import parse_angle
+from ..catalog import is_builtin_name
 from ..errors import ProblemError
 from ..problem import (
     ItemName,
@@ -292,7 +293,7 @@ def _resolve_variants(spec: SweepSpec, source: str) -> tuple[PlanVariant, ...]:
 def _base_problem(spec: SweepSpec, source: str, base_dir: Path) -> JumpProblem:
     if isinstance(spec.base, str):
         try:
-            return load_problem(base_dir / spec.base)
+            return load_problem(spec.base if is_builtin_name(spec.base) else base_dir / spec.base)
         except ProblemError as exc:
             raise ProblemError(f"{source}: base: {exc}") from None
     return problem_from_data(spec.base, f"{source}: base", base_dir=base_dir)
