@@ -43,8 +43,8 @@ from .jit import CACHE_VARIABLE, CompilerUnavailable, compile_library
 #: Version of the entry layout; an entry of another layout is rebuilt.
 ENTRY_FORMAT = 1
 #: Options of every IPOPT solver built here: no gradient of the Lagrangian with respect to ``p`` (the
-#: solver's ``lam_p`` output, which jumpopt does not use; building it took a quarter of a solver's
-#: build), the solution being otherwise bit for bit the same. FATROP needs that gradient.
+#: solver's ``lam_p`` output, which jumpopt does not use; at N = 50 it has 73,600 SX instructions,
+#: the Hessian 112,982), the solution being otherwise bit for bit the same. FATROP needs it.
 CHEAP_OPTIONS = {"no_nlp_grad": True, "calc_lam_p": False}
 #: The derivative functions IPOPT accepts as options, by option name and nlpsol function name.
 _DERIVATIVES = {"grad_f": "nlp_grad_f", "jac_g": "nlp_jac_g", "hess_lag": "nlp_hess_l"}
