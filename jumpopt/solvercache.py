@@ -31,6 +31,7 @@ import json
 import os
 import tempfile
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -119,7 +120,7 @@ def _ipopt_functions(key: str, nlp: dict[str, ca.MX], options: dict[str, Any]) -
         return _derivatives[key]
     folder = cache_folder()
     functions = _load_functions(folder, key)
-    if functions is not None and not _agrees(nlp, functions[0]):
+    if functions is not None and not _agrees(nlp, lambda: functions[0]):
         functions = None
     if functions is None:
         functions = build_functions(nlp, options)
@@ -144,7 +145,7 @@ def _whole_solver(structure: str, nlp: dict[str, ca.MX], plugin: str,
     if key not in _solvers:
         folder = cache_folder()
         loaded = _load_functions(folder, key)
-        if loaded is not None and _agrees(nlp, _nlp_of(loaded[0])):
+        if loaded is not None and _agrees(nlp, lambda: _nlp_of(loaded[0])):
             _solvers[key] = loaded[0]
         else:
             _solvers[key] = ca.nlpsol("collocation", plugin, nlp, options)
@@ -158,7 +159,8 @@ def _compiled(structure: str, nlp: dict[str, ca.MX], plugin: str,
     key = entry_key(structure, plugin, True)
     folder = cache_folder()
     library = _entry_payload(folder, key, ".so")
-    if library is not None and not _agrees(nlp, ca.external("nlp_g", str(library)), compiled=True):
+    if library is not None and not _agrees(nlp, lambda: ca.external("nlp_g", str(library)),
+                                           compiled=True):
         library = None
     if library is None:
         def template() -> ca.Function:
@@ -181,16 +183,25 @@ def _nlp_of(solver_function: ca.Function) -> ca.Function:
     return ca.Function("nlp", [x, p], [f(x, p), g(x, p)], ["x", "p"], ["f", "g"])
 
 
-def _agrees(nlp: dict[str, ca.MX], loaded: ca.Function, compiled: bool = False) -> bool:
-    """Whether a loaded (x, p) -> (f, g) (or g alone, ``compiled``) is ``nlp``'s at a probe point."""
+def _agrees(nlp: dict[str, ca.MX], function: Callable[[], ca.Function],
+            compiled: bool = False) -> bool:
+    """Whether a loaded (x, p) -> (f, g) (or g alone, ``compiled``) is ``nlp``'s at a probe point;
+    False also when the loaded entry cannot be opened or evaluated."""
+    try:
+        return _agrees_at_probe(nlp, function(), compiled)
+    except RuntimeError:                      # CasADi's errors: a library that does not load, ...
+        return False
+
+
+def _agrees_at_probe(nlp: dict[str, ca.MX], loaded: ca.Function, compiled: bool) -> bool:
     reference = _nlp_function(nlp)
     sizes = [reference.sparsity_in(i).shape for i in range(2)]
     if [loaded.sparsity_in(i).shape for i in range(min(loaded.n_in(), 2))] != sizes:
         return False
     rng = np.random.default_rng(20_240_601)
-    x, p = (rng.uniform(0.2, 0.8, shape[0]) for shape in sizes)
-    expected = [np.asarray(value).ravel() for value in reference(x, p)]
-    got = [np.asarray(value).ravel() for value in loaded(x, p)]
+    point = [ca.DM(rng.uniform(0.2, 0.8, shape[0])) for shape in sizes]
+    expected = [np.asarray(value).ravel() for value in reference.call(point)]
+    got = [np.asarray(value).ravel() for value in loaded.call(point)]
     if compiled:
         expected = expected[1:]
     return len(got) == len(expected) and all(

@@ -3,8 +3,10 @@ processes filling one entry at once leave one good entry, cold and warm solvers 
 
 from __future__ import annotations
 
+import hashlib
 import json
 import multiprocessing
+import shutil
 
 import casadi as ca
 import pytest
@@ -158,3 +160,27 @@ def test_two_processes_filling_one_entry_leave_one_good_entry(cache):
     objective, iterations = solve_tiny(solvercache.solver("tiny", tiny_nlp(), "ipopt", IPOPT))
     reference = solve_tiny(ca.nlpsol("fresh", "ipopt", tiny_nlp(), IPOPT))
     assert objective == pytest.approx(reference[0], rel=1e-9) and iterations == reference[1]
+
+
+@pytest.mark.skipif(not any(shutil.which(name) for name in ("gcc", "cc", "clang")),
+                    reason="no C compiler")
+def test_a_compiled_entry_is_loaded_without_generating_code(cache, monkeypatch):
+    compiles = []
+    real = solvercache.compile_library
+
+    def counted(template, scratch):
+        compiles.append(1)
+        return real(template, scratch)
+
+    monkeypatch.setattr(solvercache, "compile_library", counted)
+    first = solve_tiny(solvercache.solver("tiny", tiny_nlp(), "ipopt", IPOPT, jit=True))
+    solvercache.clear_memory()
+    second = solve_tiny(solvercache.solver("tiny", tiny_nlp(), "ipopt", IPOPT, jit=True))
+    assert len(compiles) == 1
+    assert second[0] == pytest.approx(first[0], rel=1e-9) and second[1] == first[1]
+    header, data = entry(cache)
+    (cache / data["payload"]).write_bytes(b"not a library")      # and a header that matches it
+    header.write_text(json.dumps({**data, "length": 13,
+                                  "sha256": hashlib.sha256(b"not a library").hexdigest()}))
+    third = solve_tiny(solvercache.solver("tiny", tiny_nlp(), "ipopt", IPOPT, jit=True))
+    assert len(compiles) == 2 and third[0] == pytest.approx(first[0], rel=1e-9)
