@@ -13,7 +13,8 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from . import __version__, reference, starter, validate_files
+from . import __version__
+from . import commands as toolkit
 from .errors import JumpoptError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_VIOLATES = 0, 1, 2, 3
@@ -292,8 +293,7 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--no-figures", action="store_true", help="write no figures")
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
     sweep.set_defaults(run=_sweep)
-    for module in (validate_files, starter, reference):
-        module.register(commands)
+    toolkit.register(commands)
     return parser
 
 

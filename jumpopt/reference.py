@@ -267,7 +267,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def run(args: argparse.Namespace) -> int:
     text = markdown()
-    path = Path(args.out)
+    path = Path(args.out) if args.out else PAGE
     if args.check:
         current = path.read_text(encoding="utf-8") if path.is_file() else ""
         if current != text:
@@ -281,18 +281,6 @@ def run(args: argparse.Namespace) -> int:
     write_text(path, text)
     print(f"{path} written")
     return 0
-
-
-def register(commands) -> None:
-    reference = commands.add_parser(
-        "reference", help="write docs/reference.md (every field, column and key with its unit)",
-        description="Write the field reference generated from the schemas and result writers.",
-        epilog="example:\n  jumpopt reference --check",
-        formatter_class=argparse.RawDescriptionHelpFormatter)
-    reference.add_argument("--check", action="store_true",
-                           help="exit 1 when the page differs from what the code generates")
-    reference.add_argument("--out", default=str(PAGE), help="page to write")
-    reference.set_defaults(run=run)
 
 
 if __name__ == "__main__":

@@ -104,17 +104,3 @@ def run_init(args: argparse.Namespace) -> int:
     print(f"starter problem written to {path}: edit it, then `jumpopt validate {path}` and "
           f"`jumpopt solve {path} --out DIR`")
     return 0
-
-
-def register(commands) -> None:
-    init = commands.add_parser(
-        "init", help="write a commented starter problem file (every field, unit and default)",
-        description="Write a commented starter problem file with every field, its unit, "
-        "constraint and default.", epilog="example:\n  jumpopt init my_jump.yaml --from "
-        "paper:case03", formatter_class=argparse.RawDescriptionHelpFormatter)
-    init.add_argument("file", help="problem file to write (refused if it exists, unless --force)")
-    init.add_argument("--from", dest="source", default=None, metavar="NAME",
-                      help="start from this problem's values: a built-in name (jumpopt list) or "
-                      "a problem file (default: the defaults)")
-    init.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
-    init.set_defaults(run=run_init)

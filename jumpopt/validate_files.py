@@ -60,20 +60,3 @@ def run_list(args: argparse.Namespace) -> int:
     print("Use a name wherever a problem file is expected, e.g. `jumpopt solve paper:case03 "
           "--out out/case03`; `jumpopt init FILE --from NAME` copies one to edit.")
     return 0
-
-
-def register(commands) -> None:
-    listing = commands.add_parser(
-        "list", help="list the built-in problems (paper:case01 ... paper:case10, ...)",
-        description="List the problems that ship with jumpopt; any command that takes a problem "
-        "file takes one of these names.", epilog="example:\n  jumpopt list\n  jumpopt solve "
-        "paper:case03 --out out/case03", formatter_class=argparse.RawDescriptionHelpFormatter)
-    listing.set_defaults(run=run_list)
-    check = commands.add_parser(
-        "validate", help="check problem and sweep files without solving (exit 0 valid, 2 not)",
-        description="Check problem and sweep files (and built-in names) without solving: each "
-        "valid file gets one line, each bad one a message naming the file, the key and the fix.",
-        epilog="example:\n  jumpopt validate my_jump.yaml problems/sweeps/paper_tilt.yaml",
-        formatter_class=argparse.RawDescriptionHelpFormatter)
-    check.add_argument("files", nargs="+", help="problem or sweep files, or built-in names")
-    check.set_defaults(run=run_validate)
