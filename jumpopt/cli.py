@@ -156,6 +156,43 @@ def _add_model_commands(commands) -> None:
     simulate.add_argument("--contact-time-constant", type=float,
                           help="contact solref time constant [s] (default 0.02)")
     simulate.set_defaults(run=_simulate)
+    _add_robustness_command(commands)
+
+
+def _robustness(args: argparse.Namespace) -> int:
+    from .robust import load_spec, run_robustness
+
+    result = run_robustness(args.result, args.runs, args.out, spec=load_spec(args.perturb),
+                            seed=args.seed, workers=args.workers, scheduler=args.scheduler,
+                            progress=args.progress)
+    s = result.summary
+    low, high = s["wilson95"]
+    failures = ", ".join(f"{k} {v}" for k, v in s["failures_per_check"].items()) or "none"
+    print(f"{s['successes']} of {s['runs']} runs pass ({100 * s['success_rate']:.1f} %, 95 % "
+          f"Wilson interval {100 * low:.1f}–{100 * high:.1f} %); failures per check: {failures}; "
+          f"{result.played} runs played, {s['runs'] - result.played} resumed; written to "
+          f"{result.folder}")
+    return EXIT_OK
+
+
+def _add_robustness_command(commands) -> None:
+    robustness = commands.add_parser(
+        "robustness", help="play a result folder N times in MuJoCo under drawn model and ground "
+                           "errors (needs jumpopt[sim]); success rate with its 95 %% interval")
+    robustness.add_argument("result", help="result folder (trajectory.csv + summary.json)")
+    robustness.add_argument("--runs", type=int, required=True, help="number of runs (≥ 1)")
+    robustness.add_argument("--out", required=True,
+                            help="output folder (run again into the same folder to resume)")
+    robustness.add_argument("--perturb", default=None,
+                            help="perturbation spec YAML (default: docs/robustness.md)")
+    robustness.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
+    where = robustness.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=_positive_int, default=None,
+                       help="worker processes (default: one per core)")
+    where.add_argument("--scheduler", default=None,
+                       help="address of a Dask scheduler, e.g. tcp://host:8786")
+    robustness.add_argument("--progress", action="store_true", help="print each run as it ends")
+    robustness.set_defaults(run=_robustness)
 
 
 def _compare(args: argparse.Namespace) -> int:
@@ -170,7 +207,7 @@ def _compare(args: argparse.Namespace) -> int:
     names = [n.strip() for n in args.variants.split(",")] if args.variants else None
     variants = select_variants(names) + tuple(parse_variant(text) for text in args.variant)
     comparison = compare(load_problem(args.problem), variants, samples=samples,
-                         simulate=args.simulate)
+                         simulate=args.simulate, robustness=args.robustness)
     comparison.write(args.out, figures=not args.no_figures)
     codes = []
     for name, result in comparison.plans.items():
@@ -182,6 +219,10 @@ def _compare(args: argparse.Namespace) -> int:
             report = comparison.simulations[name]
             print(f"    MuJoCo: {'pass' if report.passed else 'fail'} (" + ", ".join(
                 f"{c.name} {'ok' if c.passed else 'FAIL'}" for c in report.checks) + ")")
+        if name in comparison.robustness:
+            s = comparison.robustness[name].summary
+            print(f"    robustness: {s['successes']} of {s['runs']} runs pass (95 % interval "
+                  f"{100 * s['wilson95'][0]:.1f}–{100 * s['wilson95'][1]:.1f} %)")
     print(f"written to {args.out} (comparison.md, comparison.csv, comparison.json, figures, plans/)")
     for name, result in comparison.plans.items():
         codes.append(report_verdict(result, name))
@@ -268,6 +309,9 @@ def build_parser() -> argparse.ArgumentParser:
                             "installed)")
     comparison.add_argument("--no-simulate", dest="simulate", action="store_false",
                             help="skip the simulation")
+    comparison.add_argument("--robustness", type=_positive_int, default=None, metavar="N",
+                            help="play every plan N times in MuJoCo under the default model and "
+                            "ground errors (docs/robustness.md); adds a robustness column")
     comparison.add_argument("--no-figures", action="store_true", help="write the tables only")
     comparison.set_defaults(run=_compare)
 

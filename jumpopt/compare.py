@@ -43,6 +43,7 @@ COMPARISON_FILE = "comparison.json"
 TABLE_FILE = "comparison.csv"
 REPORT_FILE = "comparison.md"
 SIMULATION_FOLDER = "simulation"
+ROBUSTNESS_FOLDER = "robustness"
 PLANS_FOLDER = "plans"
 
 
@@ -109,6 +110,7 @@ class Comparison:
     baseline: str
     dense_samples: int = DENSE_SAMPLES
     simulations: dict[str, Any] = field(default_factory=dict)   # name → SimulationReport
+    robustness: dict[str, Any] = field(default_factory=dict)    # name → RobustnessResult
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -139,7 +141,8 @@ class Comparison:
         """One flat row per plan: ``plan``, every scalar of :meth:`PlanResult.flat_row`, the gains."""
         gains = self.gains()
         return [{"plan": name, **result.flat_row(),
-                 **{f"gain.{key}": value for key, value in gains[name].items()}}
+                 **{f"gain.{key}": value for key, value in gains[name].items()},
+                 **_robustness_row(self.robustness.get(name))}
                 for name, result in self.plans.items()]
 
     def to_data(self) -> dict[str, Any]:
@@ -171,6 +174,9 @@ class Comparison:
             if name in self.simulations:        # MuJoCo's verdicts and overlay figure
                 self.simulations[name].write(folder / PLANS_FOLDER / name / SIMULATION_FOLDER,
                                              figure=figures)
+            if name in self.robustness:         # the Monte-Carlo playback's summary and figures
+                self.robustness[name].write(folder / PLANS_FOLDER / name / ROBUSTNESS_FOLDER,
+                                            figures=figures)
         write_text(folder / TABLE_FILE, self.to_csv())
         write_text(folder / REPORT_FILE, self.to_markdown())
         if figures:
@@ -205,7 +211,8 @@ class Comparison:
 
 def compare(problem: JumpProblem, variants: tuple[PlanVariant, ...] = STANDARD_VARIANTS,
             baseline: str | None = None, samples: int = DENSE_SAMPLES,
-            simulate: bool | None = None) -> Comparison:
+            simulate: bool | None = None, robustness: int | None = None,
+            workers: int | None = None, robustness_executor: str = "process") -> Comparison:
     """Plan ``problem`` with each variant and judge every plan on one dense grid.
 
     One planner session per method is shared by the variants that use it. ``baseline`` names the
@@ -213,7 +220,10 @@ def compare(problem: JumpProblem, variants: tuple[PlanVariant, ...] = STANDARD_V
     A planner that fails returns a result with ``success`` False, which is compared like any
     other; bad input raises :class:`ProblemError`. ``simulate``: play every successful plan back in
     MuJoCo (:func:`jumpopt.sim.simulate_result`); None (default) does so when the ``sim`` extra is
-    installed, True insists (a clear error without it), False skips it.
+    installed, True insists (a clear error without it), False skips it. ``robustness``: play
+    every successful plan that many times under the default perturbations
+    (:func:`jumpopt.robust.run_campaign`, seed 0, on ``workers`` processes, or as
+    ``robustness_executor`` says: ``process``, ``dask`` or ``serial``).
     """
     names = [v.name for v in variants]
     if not names:
@@ -238,8 +248,32 @@ def compare(problem: JumpProblem, variants: tuple[PlanVariant, ...] = STANDARD_V
 
         simulations = {v.name: simulate_result(r) for v, r in zip(variants, results, strict=True)
                        if r.success}
+    campaigns = (_campaigns(variants, results, robustness, workers, robustness_executor)
+                 if robustness is not None else {})
     return Comparison(problem=problem, variants=tuple(variants), results=tuple(results),
-                      baseline=baseline, dense_samples=samples, simulations=simulations)
+                      baseline=baseline, dense_samples=samples, simulations=simulations,
+                      robustness=campaigns)
+
+
+def _campaigns(variants, results, runs: int, workers: int | None, executor: str) -> dict[str, Any]:
+    """Each successful plan's robustness campaign (stores in a temporary folder)."""
+    import tempfile
+
+    from .robust import run_campaign
+
+    with tempfile.TemporaryDirectory(prefix="jumpopt-robustness-") as scratch:
+        return {v.name: run_campaign(r, runs, Path(scratch) / v.name, source=v.name, workers=workers,
+                                     executor=executor)
+                for v, r in zip(variants, results, strict=True) if r.success}
+
+
+def _robustness_row(campaign: Any) -> dict[str, Any]:
+    """The robustness columns of one plan (none without a campaign)."""
+    if campaign is None:
+        return {}
+    from .robust.summary import summary_columns
+
+    return summary_columns(campaign.summary)
 
 
 def _simulator_available(required: bool) -> bool:
@@ -405,6 +439,15 @@ def _markdown(comparison: Comparison) -> str:
         for name, report in comparison.simulations.items():
             failed = ", ".join(c.name for c in report.checks if not c.passed) or "none"
             lines.append(f"| {name} | {'pass' if report.passed else 'fail'} | {failed} |")
+    if comparison.robustness:
+        lines += ["", "## Robustness (`plans/NAME/robustness/`, docs/robustness.md)", "",
+                  "| plan | runs | success | 95 % Wilson interval | failures per check |",
+                  "|---|---:|---:|---|---|"]
+        for name, campaign in comparison.robustness.items():
+            s = campaign.summary
+            failures = ", ".join(f"{k} {v}" for k, v in s["failures_per_check"].items()) or "none"
+            lines.append(f"| {name} | {s['runs']} | {100 * s['success_rate']:.1f} % | "
+                         f"{100 * s['wilson95'][0]:.1f}–{100 * s['wilson95'][1]:.1f} % | {failures} |")
     return "\n".join(lines) + "\n"
 
 

@@ -8,17 +8,24 @@ A variant is a name and a set of field-path overrides applied to the base proble
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
+
+from pydantic import Field
 
 from .problem import JumpProblem, with_overrides
 from .validation import StrictModel
 
 
 class PlanVariant(StrictModel):
-    """One plan to run: ``name`` (unique, used in file and column names) and ``overrides``."""
+    """One plan to run: ``name`` (unique, used in file and column names) and ``overrides``.
+
+    ``robustness`` (sweeps): play each of the variant's plans this many times in MuJoCo under the
+    default perturbations (docs/robustness.md) and add the success rate to its row.
+    """
 
     name: str
     overrides: dict[str, Any] = {}
+    robustness: Annotated[int, Field(ge=1)] | None = None
 
     def apply(self, base: JumpProblem) -> JumpProblem:
         """The base problem with this variant's overrides, validated."""

@@ -43,3 +43,39 @@ $J simulate $R/case03_heuristic --flight eq39_printed --out $R/case03_heuristic_
 $J simulate $R/case01_heuristic --friction 0.15 --out $R/case01_heuristic_mu0.15 || true
 $J simulate $R/case01_heuristic --friction 0.2 --out $R/case01_heuristic_mu0.2 || true
 $J simulate $R/case01_optimized --friction 0.2 --out $R/case01_optimized_mu0.2 || true
+
+# MuJoCo through the whole jump's landing (docs/simulation.md): the optimized whole jumps
+for p in flat tilt_plus10deg tilt_minus10deg; do
+  python - "$p" <<'PY'
+import sys, yaml
+from jumpopt.planners import solve
+from jumpopt.problem import problem_from_data
+name = sys.argv[1]
+data = yaml.safe_load(open(f"problems/full_jump/{name}.yaml"))
+data.update(robot="miyadaira2018", method="collocation", phases=["pushoff", "flight", "landing"])
+solve(problem_from_data(data, name)).write(f"results/simulation/full_jump_{name}_optimized")
+PY
+  $J simulate results/simulation/full_jump_${p}_optimized || true
+done
+
+# Robustness by Monte-Carlo playback (docs/robustness.md): 200 runs per plan, seed 2026
+for c in flat tilt_10deg; do
+  python - "$c" <<'PY'
+import sys
+from jumpopt.planners import make_planner
+from jumpopt.problem import load_problem
+from jumpopt.variants import STANDARD_VARIANTS
+case = sys.argv[1]
+base = load_problem(f"problems/compare_{case}.yaml")
+for variant in STANDARD_VARIANTS:
+    if case == "flat" and variant.name == "heuristic_adjusted":
+        continue                     # at phi = 0 the adjustment changes nothing: the same plan
+    problem = variant.apply(base)
+    make_planner(problem.method).solve(problem).write(f"results/robustness/plans/{case}_{variant.name}")
+PY
+done
+for n in flat_heuristic flat_optimized tilt_10deg_heuristic tilt_10deg_heuristic_adjusted tilt_10deg_optimized; do
+  rm -rf results/robustness/$n
+  $J robustness results/robustness/plans/$n --runs 200 --seed 2026 --workers 2 --out results/robustness/$n
+  rm -rf results/robustness/$n/runs       # the per-run records (resumption) are not committed
+done

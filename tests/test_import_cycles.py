@@ -51,7 +51,7 @@ def _reaches(graph: dict[str, set[str]], start: str) -> set[str]:
     return seen
 
 
-@pytest.mark.parametrize("package", ["jumpopt.sim"])
+@pytest.mark.parametrize("package", ["jumpopt.sim", "jumpopt.robust"])
 def test_no_module_of_the_package_is_in_an_import_cycle(package):
     graph = _graph()
     members = [m for m in graph if m == package or m.startswith(package + ".")]

@@ -50,6 +50,9 @@ def _foot_motion(root: np.ndarray, foot_length: float, start: int, stop: int,
     (t = 0) on; the toe sits at the foot's origin, the heel l_foot behind it, so the heel's height
     above the plane is the normal slide + l_foot·sin(pitch).
     """
+    if stop <= start:                       # no step after t = 0 (a run that diverged at once)
+        return dict.fromkeys(("slip_max", "slip_speed_max", "heel_lift_max", "toe_lift_max",
+                              "foot_rotation_max", "settle_sink", "settle_pitch"), math.nan)
     slide, normal, pitch = root[:stop, 0], root[:stop, 1], root[:stop, 2]
     heel_slide = slide - foot_length * np.cos(pitch)
     slip = float(max(np.abs(slide - slide[0]).max(), np.abs(heel_slide - heel_slide[0]).max()))
@@ -70,6 +73,61 @@ def _heel_unload(t: np.ndarray, heel_force: np.ndarray, start: int, stop: int) -
     return float(t[start + int(unloaded[0])]) if unloaded.size else None
 
 
+def _gaps(root: np.ndarray, foot_length: float) -> tuple[np.ndarray, np.ndarray]:
+    """Heights of the toe and the heel above the plane (n,) [m] (negative: pressed in)."""
+    return root[:, 1], root[:, 1] + foot_length * np.sin(root[:, 2])
+
+
+def _column_max(values: np.ndarray) -> np.ndarray:
+    """Largest value of each column of (n, k) ``values``; NaN for no rows."""
+    return values.max(axis=0) if values.shape[0] else np.full(values.shape[1], math.nan)
+
+
+def _landing(result: PlanResult, raw: RawRun, normal: np.ndarray, tangential: np.ndarray,
+             k_td: int | None, settings: SimulationSettings) -> dict:
+    """The measures of a played landing and hold (see :class:`SimulationMeasures`; those not
+    reached are left out, None): from the touchdown (index ``k_td``; None: the leg never landed)
+    to the end of the run."""
+    values, t, robot = raw.values, raw.t, result.problem.robot
+    plan = result.trajectory
+    crouch = plan.q[-1]
+    touchdown_plan = float(plan.select("flight").t[-1])
+    planned = (t >= touchdown_plan) & (t <= float(plan.t[-1]))
+    error = np.abs(values["q"][planned] - values["q_ref"][planned])
+    out = {"landing_played": True, "crouch": JointValues.from_array(crouch),
+           "landing_tracking_error_max": JointValues.from_array(_column_max(error))}
+    if raw.stopped_by == "end_of_hold":
+        window = t >= t[-1] - settings.tolerances.rest_window
+        out.update(final_posture_error=JointValues.from_array(np.abs(values["q"][-1] - crouch)),
+                   final_rate_max=float(np.abs(values["qd"][window]).max()),
+                   final_pitch=float(values["root"][-1, 2]))
+    if k_td is None:
+        return out
+    after = slice(k_td, t.size)
+    root = values["root"][after]
+    slide = root[:, 0]
+    heel_slide = slide - robot.foot.length * np.cos(root[:, 2])
+    toe_gap, heel_gap = _gaps(root, robot.foot.length)
+    front = normal[after] - values["heel_force"][after]
+    flat = np.flatnonzero((values["heel_force"][after] > 0.0) & (front > 0.0))
+    weight = robot.total_mass * robot.gravity
+    loaded = normal[after] >= 0.1 * weight
+    ratio = np.abs(tangential[after][loaded]) / normal[after][loaded]
+    free = np.flatnonzero(values["contact_count"][after] == 0)
+    runs = np.split(free, np.flatnonzero(np.diff(free) > 1) + 1) if free.size else []
+    out.update(
+        landing_airborne_max=float(max((r.size for r in runs), default=0) * settings.timestep),
+        landing_slip_max=float(max(np.abs(slide - slide[0]).max(),
+                                   np.abs(heel_slide - heel_slide[0]).max())),
+        landing_lift_max=float(max(np.minimum(toe_gap, heel_gap).max(), 0.0)),
+        landing_friction_ratio_max=float(ratio.max()) if ratio.size else None)
+    if flat.size:
+        roll = np.maximum(toe_gap, heel_gap)[flat[0]:]
+        out.update(landing_flat_time=float(t[k_td + flat[0]]),
+                   landing_roll_max=float(max(roll.max(), 0.0)))
+    return out
+
+
 def build_report(result: PlanResult, raw: RawRun, settings: SimulationSettings) -> SimulationReport:
     """Measure ``raw`` against the plan ``result`` and run the checks of ``settings.tolerances``."""
     import mujoco
@@ -84,16 +142,16 @@ def build_report(result: PlanResult, raw: RawRun, settings: SimulationSettings) 
     k_to, k_td = _events(t, contact, confirm)
     start = int(np.searchsorted(t, 0.0 - 0.5 * dt))
     stance_end = k_to if k_to is not None else t.size
-    normal, tangential = _plane_components(values["ground_force"], problem.tilt)
+    normal, tangential = _plane_components(values["ground_force"], raw.tilt)
     foot = _foot_motion(values["root"], robot.foot.length, start, stance_end, dt)
     heel_unload = _heel_unload(t, values["heel_force"], start, stance_end)
     heel_index = int(np.searchsorted(t, heel_unload)) if heel_unload is not None else None
     planned_end = int(np.searchsorted(t, metrics.takeoff_time, side="right"))
     pushoff = slice(start, min(stance_end, planned_end))          # the planned push-off, on the ground
     transient = normal[planned_end:stance_end] / weight            # planned → simulated take-off
-    error = np.abs(values["q"][pushoff] - values["q_ref"][pushoff])
+    error = _column_max(np.abs(values["q"][pushoff] - values["q_ref"][pushoff]))
     limits = np.array([link.limits.torque for link in robot.links])
-    torque = np.abs(values["tau"][pushoff])
+    torque = np.abs(values["tau"][pushoff]).reshape(-1, 3)
     loaded = normal[pushoff] >= 0.1 * weight
     ratio = np.abs(tangential[pushoff][loaded]) / normal[pushoff][loaded]
 
@@ -101,6 +159,9 @@ def build_report(result: PlanResult, raw: RawRun, settings: SimulationSettings) 
     plan_height = float(result.trajectory.select("pushoff").com[-1, 0])   # at the planned take-off
     rise_plan = max(v_plan["x"], 0.0) ** 2 / (2.0 * g)
     expected_pitch = raw.flight.expected_pitch
+    phases = result.trajectory.phase or ()
+    touchdown_plan = (float(result.trajectory.select("flight").t[-1]) if "flight" in phases
+                      else (metrics.takeoff_time + landing.flight_time) if landing else None)
     takeoff = flight = None
     if k_to is not None:
         velocity = values["com_velocity"][k_to]
@@ -133,7 +194,7 @@ def build_report(result: PlanResult, raw: RawRun, settings: SimulationSettings) 
         flight_rotation_plan=landing.rotation if landing is not None else None,
         flight_rotation=flight["rotation"] if flight else None,
         trunk_rotation=flight["trunk"] if flight else None,
-        touchdown_time_plan=(metrics.takeoff_time + landing.flight_time) if landing else None,
+        touchdown_time_plan=touchdown_plan,
         touchdown_time=touchdown["time"] if touchdown else None,
         touchdown_pitch_expected=expected_pitch,
         touchdown_pitch=touchdown["pitch"] if touchdown else None,
@@ -145,28 +206,42 @@ def build_report(result: PlanResult, raw: RawRun, settings: SimulationSettings) 
         normal_at_heel_unload=(float(normal[heel_index] / weight) if heel_index is not None
                                else None),
         zmp_exit_time_plan=metrics.zmp_exit_time,
-        tracking_error_max=JointValues.from_array(error.max(axis=0)),
-        max_abs_torque=JointValues.from_array(torque.max(axis=0)),
-        torque_saturation_fraction=float(np.mean(np.any(torque >= limits - 1e-12, axis=1))),
+        tracking_error_max=JointValues.from_array(error),
+        max_abs_torque=JointValues.from_array(_column_max(torque)),
+        torque_saturation_fraction=(float(np.mean(np.any(torque >= limits - 1e-12, axis=1)))
+                                    if torque.size else math.nan),
         friction_ratio_max=float(ratio.max()) if ratio.size else math.nan,
         friction_ratio_max_plan=metrics.friction_ratio_max,
         normal_after_plan_max=float(transient.max()) if transient.size else None,
+        **(_landing(result, raw, normal, tangential, k_td, settings) if raw.landing else {}),
     )
     checks = _checks(measures, settings, rise_plan)
     return SimulationReport(
         plan=result, checks=checks, measures=measures,
         trace=_trace(raw, normal, tangential, settings, _takeoff_window(measures)),
         settings=settings.model_dump(mode="json"), friction=raw.friction,
-        stopped_by=raw.stopped_by, mujoco_version=mujoco.__version__, notes=_notes(result, raw),
+        stopped_by=raw.stopped_by, mujoco_version=mujoco.__version__,
+        notes=_notes(result, raw, measures, settings),
     )
 
 
-def _notes(result: PlanResult, raw: RawRun) -> tuple[str, ...]:
+def _notes(result: PlanResult, raw: RawRun, m: SimulationMeasures,
+           settings: SimulationSettings) -> tuple[str, ...]:
     notes = []
+    airborne = m.landing_airborne_max
+    if airborne is not None and airborne >= settings.flight_confirmation:
+        notes.append(f"after the first contact at t = {m.touchdown_time:.4f} s the foot left the plane "
+                     f"again for {1e3 * airborne:.1f} ms (a graze or a bounce): the touchdown and "
+                     "landing measures start at that first contact")
     if not result.success:
         notes.append(f"the plan did not converge ({result.status}: {result.message})")
-    if raw.stopped_by != "touchdown":
+    if raw.stopped_by == "max_flight_time":
         notes.append("the run ended at max_flight_time without a take-off and touchdown")
+    if raw.stopped_by == "diverged":
+        when = f"after t = {raw.t[-1]:.6g} s" if raw.t.size else "at its first step"
+        cause = raw.warning or "a non-finite or huge state"
+        notes.append(f"the simulation diverged {when} (MuJoCo: {cause}); the checks judge what "
+                     "ran before")
     return tuple(notes)
 
 
@@ -193,7 +268,7 @@ def _checks(m: SimulationMeasures, settings: SimulationSettings,
         passed = value is not None and math.isfinite(value) and value <= tolerance
         return Check(name, bool(passed), value, tolerance, unit, description)
 
-    return (
+    checks = (
         check("takeoff_time", _relative(m.takeoff_time, m.takeoff_time_plan), tol.takeoff_time,
               "fraction", "|t_to,sim − t_to,plan| / t_to,plan"),
         check("takeoff_velocity", velocity_error, tol.takeoff_velocity, "fraction",
@@ -209,6 +284,23 @@ def _checks(m: SimulationMeasures, settings: SimulationSettings,
         check("touchdown_attitude", attitude, tol.touchdown_attitude, "rad",
               "|foot pitch at touchdown − expected| (0 with eq. 39, β when holding)"),
     )
+    if not m.landing_played:
+        return checks
+    liftoff = (None if m.landing_lift_max is None or m.landing_roll_max is None
+               else max(m.landing_lift_max, m.landing_roll_max))
+    posture = (None if m.final_posture_error is None
+               else float(m.final_posture_error.to_array().max()))
+    return checks + (
+        check("landing_slip", m.landing_slip_max, tol.landing_slip, "m",
+              "largest displacement of the sole along the plane from touchdown to the end of the hold"),
+        check("no_liftoff", liftoff, tol.liftoff, "m",
+              "after touchdown, the largest height of the sole's lowest point above the plane and, "
+              "once both halves of the sole carry load, the largest gap at either end"),
+        check("final_posture", posture, tol.final_posture, "rad",
+              "largest |q − q_crouch| of any joint at the end of the hold"),
+        check("final_rest", m.final_rate_max, tol.final_rate, "rad/s",
+              f"largest |q̇| of any joint over the hold's last {tol.rest_window:g} s"),
+    )
 
 
 def _takeoff_window(m: SimulationMeasures) -> tuple[float, float]:
@@ -222,7 +314,8 @@ def _trace(raw: RawRun, normal: np.ndarray, tangential: np.ndarray, settings: Si
     """The run at ``record_interval``, and at every step inside ``window`` [s] (around take-off)."""
     stride = max(1, int(round(settings.record_interval / settings.timestep)))
     near = np.flatnonzero((raw.t >= window[0]) & (raw.t <= window[1]))   # every step near take-off
-    keep = np.unique(np.concatenate([np.arange(0, raw.t.size, stride), near, [raw.t.size - 1]]))
+    last = [raw.t.size - 1] if raw.t.size else []
+    keep = np.unique(np.concatenate([np.arange(0, raw.t.size, stride), near, last]).astype(int))
     v = raw.values
     return SimulationTrace(
         t=raw.t[keep], q=v["q"][keep], q_ref=v["q_ref"][keep], tau=v["tau"][keep],

@@ -33,10 +33,11 @@ def simulation_figure(result: PlanResult, trace: SimulationTrace, m: SimulationM
 
     height = axes[0]
     height.plot(plan.t, plan.com[:, 0], "k--", label="plan")
-    g = problem.robot.gravity
-    flight = np.linspace(0.0, max(float(t[-1]) - plan.t[-1], 0.0), 100)
-    height.plot(plan.t[-1] + flight, plan.com[-1, 0] + plan.com_velocity[-1, 0] * flight
-                - 0.5 * g * flight**2, "k:", label="plan, ballistic after take-off")
+    if plan.phase is None:      # a push-off plan: its ballistic flight after take-off
+        g = problem.robot.gravity
+        flight = np.linspace(0.0, max(float(t[-1]) - plan.t[-1], 0.0), 100)
+        height.plot(plan.t[-1] + flight, plan.com[-1, 0] + plan.com_velocity[-1, 0] * flight
+                    - 0.5 * g * flight**2, "k:", label="plan, ballistic after take-off")
     height.plot(t, trace.com[shown, 0], "tab:red", label="MuJoCo")
     height.set_ylabel("CoM height x [m]")
 

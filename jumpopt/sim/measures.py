@@ -63,6 +63,18 @@ class SimulationMeasures:
     its limit; ground: ``friction_ratio_max`` max |F_t|/N over the steps with N ≥ 10 % M·g.
     ``normal_after_plan_max``: the largest N/(M·g) between the planned and the simulated take-off
     (the foot still on the ground after the plan has ended; None if it left before).
+
+    A whole jump with its landing (``landing_played``; otherwise these are None): ``crouch`` the
+    plan's final joint angles [rad]; ``landing_tracking_error_max`` per joint [rad] from the planned
+    touchdown to the plan's end. From the simulated touchdown to the end of the hold:
+    ``landing_airborne_max`` [s] the longest stretch without contact, ``landing_slip_max`` [m] the
+    sole's largest displacement along the plane, ``landing_lift_max`` [m] the largest height of its
+    lowest point above the plane, ``landing_flat_time`` [s] the first instant both halves of the
+    sole carry load and ``landing_roll_max`` [m] the largest gap at either end from then on,
+    ``landing_friction_ratio_max`` max |F_t|/N with N ≥ 10 % M·g. At the end of the hold (None if
+    the run did not reach it): ``final_posture_error`` |q − crouch| per joint [rad],
+    ``final_pitch`` [rad] the foot's attitude on the plane, and ``final_rate_max`` [rad/s] the
+    largest |q̇| over the last ``rest_window``.
     """
 
     takeoff_time_plan: float
@@ -99,6 +111,18 @@ class SimulationMeasures:
     friction_ratio_max: float
     friction_ratio_max_plan: float
     normal_after_plan_max: float | None
+    landing_played: bool = False
+    crouch: JointValues | None = None
+    landing_tracking_error_max: JointValues | None = None
+    landing_airborne_max: float | None = None
+    landing_slip_max: float | None = None
+    landing_lift_max: float | None = None
+    landing_roll_max: float | None = None
+    landing_flat_time: float | None = None
+    landing_friction_ratio_max: float | None = None
+    final_posture_error: JointValues | None = None
+    final_rate_max: float | None = None
+    final_pitch: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

@@ -1,29 +1,43 @@
 """What the controller tracks: the plan interpolated in time, and the reference after its end.
 
-:func:`playback_view` cuts a plan to what is played back with feed-forward torques;
-:class:`PlanReference` samples it on the simulation's time grid; :class:`FlightReference` is the
-joint reference after the plan's end.
+:class:`PlanReference` samples every phase of the plan (push-off, and for a whole jump its flight
+and landing) on the simulation's time grid; :class:`FlightReference` is the reference after the
+plan's last sample.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..result import PlanResult
 
 
+def _interval(t_knots: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Index i of the knot interval [t_i, t_i+1) holding each ``t``. A time written twice (the
+    phase junctions: take-off, and the touchdown's impact, before and after) belongs to the later
+    phase, so no interval has zero length."""
+    return np.clip(np.searchsorted(t_knots, t, side="right") - 1, 0, t_knots.size - 2)
+
+
 def _hermite(t_knots: np.ndarray, value: np.ndarray, slope: np.ndarray,
              t: np.ndarray) -> np.ndarray:
     """Cubic Hermite interpolation of ``value`` (m, k) with derivative ``slope`` at times ``t``."""
-    index = np.clip(np.searchsorted(t_knots, t, side="right") - 1, 0, t_knots.size - 2)
+    index = _interval(t_knots, t)
     h = (t_knots[index + 1] - t_knots[index])[:, None]
     s = ((t - t_knots[index])[:, None]) / h
     h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
     h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
     return (h00 * value[index] + h10 * h * slope[index] + h01 * value[index + 1]
             + h11 * h * slope[index + 1])
+
+
+def _linear(t_knots: np.ndarray, value: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Linear interpolation of ``value`` (m, k) at times ``t``, on the intervals of :func:`_hermite`."""
+    index = _interval(t_knots, t)
+    s = ((t - t_knots[index]) / (t_knots[index + 1] - t_knots[index]))[:, None]
+    return (1.0 - s) * value[index] + s * value[index + 1]
 
 
 @dataclass(frozen=True)
@@ -50,21 +64,24 @@ class PlanReference:
         q[before], qd[before], tau[before] = plan.q[0], 0.0, plan.tau[0]
         q[during] = _hermite(plan.t, plan.q, plan.qd, t[during])
         qd[during] = _hermite(plan.t, plan.qd, plan.qdd, t[during])
-        for k in range(3):
-            tau[during, k] = np.interp(t[during], plan.t, plan.tau[:, k])
+        tau[during] = _linear(plan.t, plan.tau, t[during])
         q[after], qd[after], tau[after] = np.nan, np.nan, np.nan
         return cls(t=t, q=q, qd=qd, tau=tau, plan_end=end)
 
 
 @dataclass(frozen=True)
 class FlightReference:
-    """The joint reference after the plan's end, its planned take-off (no feed-forward torque).
+    """The reference after the plan's last sample.
 
-    The controller follows the plan's clock, as a robot without contact sensing would: from the
-    plan's last instant the knee and hip hold its last posture ``posture`` (3,) [rad] with zero
-    reference speed, and the ankle moves by ``ankle_change`` [rad] along a smoothstep over
-    ``duration`` [s] (the predicted flight time). ``expected_pitch`` [rad] is the foot's attitude at
-    touchdown that this choice predicts (heel up positive).
+    The controller follows the plan's clock, as a robot without contact sensing would. After a
+    plan that ends at take-off, the knee and hip hold its last posture ``posture`` (3,) [rad] with
+    zero reference speed and no feed-forward (in the air gravity pulls every link alike, so holding
+    a posture needs no torque), and the ankle moves by ``ankle_change`` [rad] along a smoothstep
+    over ``duration`` [s] (the predicted flight time). After a whole jump's flight the leg holds
+    the touchdown posture. After a whole jump's landing it holds the plan's final crouch with the
+    plan's final torque ``feed_forward`` (3,) [N·m] (at rest: the gravity torque of the crouch).
+    ``expected_pitch`` [rad] is the foot's attitude at touchdown that this choice predicts (heel
+    up positive).
     """
 
     mode: str
@@ -72,17 +89,19 @@ class FlightReference:
     ankle_change: float
     duration: float
     expected_pitch: float
+    feed_forward: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     @classmethod
     def build(cls, result: PlanResult, mode: str) -> FlightReference:
         landing = result.landing
         trajectory = result.trajectory
-        if trajectory.phase is not None and "flight" in trajectory.phase:
-            # a whole-jump plan: its flight is played back like its push-off (feed-forward and
-            # PD, :func:`playback_view`); after its touchdown the leg holds the touchdown posture
+        phases = trajectory.phase or ()
+        if "flight" in phases:
             touchdown = (result.phases or {}).get("flight", {}).get("touchdown", {})
-            return cls("hold", trajectory.select("flight").q[-1], 0.0, 1.0,
-                       float(touchdown.get("attitude_error", 0.0)))
+            expected = float(touchdown.get("attitude_error", 0.0))
+            if "landing" in phases:
+                return cls("crouch", trajectory.q[-1], 0.0, 1.0, expected, trajectory.tau[-1].copy())
+            return cls("hold", trajectory.select("flight").q[-1], 0.0, 1.0, expected)
         if landing is None:
             return cls("hold", result.trajectory.q[-1], 0.0, 1.0, 0.0)
         beta = landing.rotation
@@ -91,22 +110,8 @@ class FlightReference:
         return cls(mode, result.trajectory.q[-1], change, landing.flight_time, expected)
 
     def at(self, elapsed: float) -> tuple[np.ndarray, np.ndarray]:
-        """(q_ref, q̇_ref) ``elapsed`` seconds after lift-off."""
+        """(q_ref, q̇_ref) ``elapsed`` seconds after the plan's end."""
         u = min(max(elapsed / self.duration, 0.0), 1.0)
         delta = np.array([self.ankle_change, 0.0, 0.0])
         return (self.posture + (3 * u**2 - 2 * u**3) * delta,
                 (6 * u - 6 * u**2) / self.duration * delta)
-
-
-def playback_view(result: PlanResult) -> PlanResult:
-    """The plan with its trajectory cut to what is played back with feed-forward torques: the
-    push-off and, for a whole-jump plan, its flight (the landing is not played back); a plan
-    without phases is returned as it is."""
-    trajectory = result.trajectory
-    if trajectory.phase is None:
-        return result
-    keep = np.array([phase in ("pushoff", "flight") for phase in trajectory.phase])
-    fields = {name: (value[keep] if isinstance(value, np.ndarray) else value)
-              for name, value in trajectory.__dict__.items()}
-    fields["phase"] = tuple(p for p, k in zip(trajectory.phase, keep, strict=True) if k)
-    return replace(result, trajectory=type(trajectory)(**fields))

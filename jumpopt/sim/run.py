@@ -19,15 +19,17 @@ leaves this module: the result is plain arrays and numbers (:class:`RawRun`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..errors import MissingDependencyError
+from ..errors import MissingDependencyError, ProblemError
 from ..export import BODIES, ROOT_JOINTS, MjcfOptions, mjcf_text
 from ..result import PlanResult
 from ..robot import JOINTS, RobotSpec
-from .reference import FlightReference, PlanReference, playback_view
+from .disturbance import DISTURBED_BODIES, Disturbance
+from .reference import FlightReference, PlanReference
 from .settings import SimulationSettings
 
 
@@ -62,8 +64,12 @@ class RawRun:
     ``com_velocity``, ``ankle`` in S0 (x up, y horizontal); ``ground_force`` (x, y) [N] on the robot
     in S0; ``cop_y`` [m] the centre of pressure's horizontal coordinate (NaN without contact);
     ``heel_force`` [N] the normal force on the rear half of the sole; ``momentum`` [kg·m²/s] about
-    the CoM and ``inertia_com`` I' [kg·m²]. ``flight_start`` [s]: when the flight reference took
-    over; ``stopped_by``: ``touchdown`` or ``max_flight_time``.
+    the CoM and ``inertia_com`` I' [kg·m²]. ``flight_start`` [s]: when the reference after the
+    plan (:class:`FlightReference`) took over; ``stopped_by``: ``touchdown``, ``max_flight_time``,
+    ``end_of_hold`` (a whole jump with its landing, held ``hold_time`` after the plan's end) or
+    ``diverged`` (the state became non-finite or MuJoCo's accelerations blew up; the records end
+    at the last finite step; ``warning`` holds MuJoCo's message). ``tilt`` [rad] is the true
+    plane's tilt and ``friction`` its μ; ``landing`` is True when the plan's landing was played.
     """
 
     t: np.ndarray
@@ -72,6 +78,9 @@ class RawRun:
     flight: FlightReference
     flight_start: float | None
     stopped_by: str
+    tilt: float = 0.0
+    landing: bool = False
+    warning: str | None = None
 
 
 class _Leg:
@@ -102,59 +111,163 @@ class _Leg:
 
     def contact_wrench(self) -> tuple[np.ndarray, float, float, int]:
         """Ground force on the sole (world X, Z) [N], CoP world X [m], rear-half normal force [N],
-        number of loaded contacts; valid after ``mj_step2`` for the state it started from."""
-        mujoco, model, data = self.mujoco, self.model, self.data
-        total, moment_x, normal_sum, heel, count = np.zeros(3), 0.0, 0.0, 0.0, 0
-        toe = data.site_xpos[self.toe]
-        for i in range(data.ncon):
-            contact = data.contact[i]
-            if self.sole not in (contact.geom1, contact.geom2):
+        number of loaded contacts; valid after ``mj_step2`` for the state it started from.
+
+        Each contact's force is its constraint force in the contact frame (elliptic cone, condim
+        3: normal, then the two tangents, as ``mj_contactForce`` returns it), rotated to the world
+        (the frame's rows are the normal and the tangents). Scalar code: at most four contacts."""
+        data = self.data
+        ncon = data.ncon
+        if ncon == 0:
+            return np.zeros(2), math.nan, 0.0, 0
+        contacts, efc = data.contact, data.efc_force
+        geom1, geom2 = contacts.geom1.tolist(), contacts.geom2.tolist()
+        address, frames, positions = (contacts.efc_address.tolist(), contacts.frame.tolist(),
+                                      contacts.pos.tolist())
+        nx, nz, tx, tz = self.normal[0], self.normal[2], self.tangent[0], self.tangent[2]
+        toe_x, toe_z = data.site_xpos[self.toe, 0], data.site_xpos[self.toe, 2]
+        fx = fz = moment_x = normal_sum = heel = 0.0
+        count = 0
+        for i in range(ncon):
+            a = address[i]
+            if a < 0 or self.sole not in (geom1[i], geom2[i]):
                 continue
-            mujoco.mj_contactForce(model, data, i, self._force)
-            force = contact.frame.reshape(3, 3).T @ self._force[:3]   # the force on geom2
-            if contact.geom1 == self.sole:
-                force = -force
-            pressure = float(force @ self.normal)
+            f0, f1, f2 = efc[a], efc[a + 1], efc[a + 2]
+            r = frames[i]
+            x = f0 * r[0] + f1 * r[3] + f2 * r[6]              # the force on geom2, world X
+            z = f0 * r[2] + f1 * r[5] + f2 * r[8]              # world Z (the plane's normal has no Y)
+            if geom1[i] == self.sole:
+                x, z = -x, -z
+            pressure = x * nx + z * nz
             if pressure <= 0.0:
                 continue
+            px, pz = positions[i][0], positions[i][2]
             count += 1
-            total += force
+            fx, fz = fx + x, fz + z
             normal_sum += pressure
-            moment_x += pressure * contact.pos[0]
-            if float((contact.pos - toe) @ self.tangent) < self.heel_half:
+            moment_x += pressure * px
+            if (px - toe_x) * tx + (pz - toe_z) * tz < self.heel_half:
                 heel += pressure
-        cop = moment_x / normal_sum if normal_sum > 0.0 else np.nan
-        return total[[0, 2]], cop, heel, count
+        cop = moment_x / normal_sum if normal_sum > 0.0 else math.nan
+        return np.array([fx, fz]), cop, heel, count
+
+
+def has_landing(result: PlanResult) -> bool:
+    """True for a whole jump whose trajectory carries its landing (played, then held)."""
+    return "landing" in (result.trajectory.phase or ())
+
+
+def check_simulable(result: PlanResult) -> None:
+    """Raise :class:`ProblemError` for a plan the exported ground cannot carry: a flight onto a
+    plane offset from the take-off plane (the MJCF ground is one plane)."""
+    problem = result.problem
+    height = problem.flight.landing_height
+    if "flight" in (result.trajectory.phase or ()) and height != 0.0:
+        raise ProblemError(
+            f"flight.landing_height: the plan lands on a plane {height:g} m along the normal from "
+            "its take-off plane, but the simulated ground is one plane; simulate plans that land "
+            "where they take off (flight.landing_height: 0)")
 
 
 def _time_grid(result: PlanResult, settings: SimulationSettings) -> np.ndarray:
     start = float(result.trajectory.t[0]) - settings.settle_time
-    stop = float(result.trajectory.t[-1]) + settings.max_flight_time
+    after = settings.hold_time if has_landing(result) else settings.max_flight_time
+    stop = float(result.trajectory.t[-1]) + after
     count = int(np.ceil((stop - start) / settings.timestep)) + 1
     return start + settings.timestep * np.arange(count)
 
 
-def run_simulation(result: PlanResult, settings: SimulationSettings) -> RawRun:
-    """Simulate ``result`` with ``settings``; return every step (see :class:`RawRun`)."""
+def _disturb(leg: _Leg, disturbance: Disturbance) -> None:
+    """Edit the compiled model's masses, inertias and CoMs as ``disturbance`` says."""
+    model, mujoco = leg.model, leg.mujoco
+    for name, scale, shift in zip(DISTURBED_BODIES, disturbance.mass_scale, disturbance.com_shift,
+                                  strict=True):
+        body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
+        model.body_mass[body] *= scale
+        model.body_inertia[body] *= scale
+        axis = 0 if name == "foot" else 2          # the sole along local X, links along local Z
+        model.body_ipos[body, axis] += shift
+    mujoco.mj_setConst(model, leg.data)
+
+
+def _warnings(mujoco) -> tuple[int, ...]:
+    """MuJoCo's warnings of a blown-up state: non-finite or huge positions, velocities or
+    accelerations (MuJoCo then resets the state to the model's reference)."""
+    kinds = mujoco.mjtWarning
+    return tuple(int(k) for k in (kinds.mjWARN_BADQPOS, kinds.mjWARN_BADQVEL, kinds.mjWARN_BADQACC))
+
+
+def _diverged(data, warnings: tuple[int, ...]) -> bool:
+    """True once MuJoCo has raised one of ``warnings`` (:func:`_warnings`) in this run."""
+    return any(data.warning[k].number for k in warnings)
+
+
+def _block(addresses: list[int]) -> slice:
+    """The slice of consecutive ``addresses`` (the exported model's joints are declared in order)."""
+    if addresses != list(range(addresses[0], addresses[0] + len(addresses))):
+        raise RuntimeError(f"the exported model's joint addresses {addresses} are not consecutive")
+    return slice(addresses[0], addresses[0] + len(addresses))
+
+
+def data_com(values: dict[str, np.ndarray], last: int) -> np.ndarray:
+    """The recorded whole-body CoM of the first ``last`` steps in MuJoCo's world axes (n, 1, 3)."""
+    com = values["com"][:last]
+    return np.stack([com[:, 1], np.zeros(last), com[:, 0]], axis=1)[:, None, :]
+
+
+def run_simulation(result: PlanResult, settings: SimulationSettings,
+                   disturbance: Disturbance | None = None) -> RawRun:
+    """Simulate ``result`` with ``settings`` (and ``disturbance``, default none); return every step
+    (see :class:`RawRun`). Raises :class:`ProblemError` for a plan :func:`check_simulable` refuses.
+
+    MuJoCo's warnings are caught for the run (by default MuJoCo prints them and appends them to a
+    ``MUJOCO_LOG.TXT`` in the working directory, a file nobody asked for); the last one is kept in
+    the record."""
+    check_simulable(result)
     mujoco = import_mujoco()
+    messages: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(messages.append)
+    try:
+        raw = _run(mujoco, result, settings, disturbance)
+    finally:
+        mujoco.set_mju_user_warning(previous)
+    return replace(raw, warning=messages[-1]) if messages else raw
+
+
+def _run(mujoco, result: PlanResult, settings: SimulationSettings,
+         disturbance: Disturbance | None) -> RawRun:
+    disturbance = disturbance or Disturbance()
     problem = result.problem
     friction = settings.friction if settings.friction is not None else problem.friction_coefficient
-    options = MjcfOptions(tilt=problem.tilt, friction=friction, base="planar",
+    tilt = problem.tilt + disturbance.tilt_error
+    options = MjcfOptions(tilt=tilt, friction=friction, base="planar",
                           timestep=settings.timestep, contact=settings.contact)
     leg = _Leg(mujoco, problem.robot, options)
-    played = playback_view(result)
-    plan = PlanReference.build(played, _time_grid(played, settings))
+    if not disturbance.is_nominal:
+        _disturb(leg, disturbance)
+    landing = has_landing(result)
+    plan = PlanReference.build(result, _time_grid(result, settings))
     flight = FlightReference.build(result, settings.flight)
     model, data, t = leg.model, leg.data, plan.t
-    data.qpos[leg.qpos_joints] = plan.q[0]
+    data.qpos[leg.qpos_joints] = plan.q[0] + np.asarray(disturbance.posture_error)
     kp, kd = np.array(settings.kp), np.array(settings.kd)
     count = t.size
     values = {name: np.full((count, width), np.nan) for name, width in RECORDS}
     masses = model.body_mass[leg.bodies]
     planar_inertia = model.body_inertia[leg.bodies, 1]
     confirm = int(round(settings.flight_confirmation / settings.timestep))
+    lag = int(round(disturbance.delay / settings.timestep))
+    commands = np.zeros((lag + 1, 3))              # ring buffer of the delayed commands
+    noise = (np.random.default_rng(disturbance.seed).normal(0.0, disturbance.torque_noise, (count, 3))
+             if disturbance.torque_noise > 0.0 else np.zeros((count, 3)))
+    warnings = _warnings(mujoco)
     airborne, flown, flight_start = 0, False, None
-    stopped_by, last = "max_flight_time", count
+    stopped_by, last = ("end_of_hold" if landing else "max_flight_time"), count
+    joints, rates, roots = (_block(leg.qpos_joints), _block(leg.qvel_joints),
+                            _block(leg.qpos_root))
+    body_com = np.full((count, len(leg.bodies), 3), np.nan)      # each body's CoM (world)
+    upper, lower = -leg.limits, leg.limits
     for k in range(count):
         mujoco.mj_step1(model, data)
         mujoco.mj_subtreeVel(model, data)
@@ -163,21 +276,28 @@ def run_simulation(result: PlanResult, settings: SimulationSettings) -> RawRun:
         if flight_start is None:
             q_ref, qd_ref, feed_forward = plan.q[k], plan.qd[k], plan.tau[k]
         else:
-            (q_ref, qd_ref), feed_forward = flight.at(t[k] - flight_start), 0.0
-        q, qd = data.qpos[leg.qpos_joints], data.qvel[leg.qvel_joints]
-        tau = np.clip(feed_forward + kp * (q_ref - q) + kd * (qd_ref - qd), -leg.limits, leg.limits)
+            (q_ref, qd_ref), feed_forward = flight.at(t[k] - flight_start), flight.feed_forward
+        q, qd = data.qpos[joints], data.qvel[rates]
+        command = feed_forward + kp * (q_ref - q) + kd * (qd_ref - qd)
+        if lag:
+            commands[k % (lag + 1)] = command
+            command = commands[(k + 1) % (lag + 1)] if k >= lag else commands[0]
+        tau = np.minimum(np.maximum(command + noise[k], upper), lower)
         data.ctrl[:] = tau
-        com = data.subtree_com[leg.foot].copy()
-        offsets = data.xipos[leg.bodies] - com
         values["q"][k], values["qd"][k], values["q_ref"][k], values["tau"][k] = q, qd, q_ref, tau
-        values["root"][k] = data.qpos[leg.qpos_root]
-        values["com"][k] = com[[2, 0]]
-        values["ankle"][k] = data.site_xpos[leg.ankle][[2, 0]]
-        values["com_velocity"][k] = data.subtree_linvel[leg.foot][[2, 0]]
+        values["root"][k] = data.qpos[roots]
+        com = data.subtree_com[leg.foot]
+        values["com"][k] = com[2], com[0]
+        ankle = data.site_xpos[leg.ankle]
+        values["ankle"][k] = ankle[2], ankle[0]
+        velocity = data.subtree_linvel[leg.foot]
+        values["com_velocity"][k] = velocity[2], velocity[0]
         values["momentum"][k] = data.subtree_angmom[leg.foot][1]
-        values["inertia_com"][k] = float(planar_inertia.sum()
-                                         + masses @ (offsets[:, 0]**2 + offsets[:, 2]**2))
+        body_com[k] = data.xipos[leg.bodies]
         mujoco.mj_step2(model, data)
+        if _diverged(data, warnings):
+            stopped_by, last = "diverged", k
+            break
         force, cop, heel, contacts = leg.contact_wrench()
         values["ground_force"][k] = force[[1, 0]]
         values["cop_y"][k], values["heel_force"][k] = cop, heel
@@ -186,10 +306,13 @@ def run_simulation(result: PlanResult, settings: SimulationSettings) -> RawRun:
             continue
         airborne = 0 if contacts else airborne + 1
         flown = flown or airborne >= confirm
-        if flown and contacts:
+        if flown and contacts and not landing:
             stopped_by, last = "touchdown", k + 1
             break
+    offsets = body_com[:last] - data_com(values, last)                       # (n, bodies, 3)
+    values["inertia_com"][:last, 0] = (planar_inertia.sum()
+                                       + (offsets[..., 0]**2 + offsets[..., 2]**2) @ masses)
     values = {name: (array[:last, 0] if array.shape[1] == 1 else array[:last])
               for name, array in values.items()}
     return RawRun(t=t[:last], values=values, friction=friction, flight=flight,
-                  flight_start=flight_start, stopped_by=stopped_by)
+                  flight_start=flight_start, stopped_by=stopped_by, tilt=tilt, landing=landing)

@@ -30,6 +30,17 @@ class SimulationTolerances(StrictModel):
     * ``apex``: |apex_sim − apex_plan| ≤ this fraction of the planned rise v_to²/(2g);
     * ``touchdown_attitude`` [rad]: |foot pitch at touchdown − the expected pitch| (0 with the
       eq. 39 correction, the predicted rotation β when the posture is held).
+
+    For a whole jump with its landing (played, then held):
+
+    * ``landing_slip`` [m]: the sole's largest displacement along the plane from touchdown to the
+      end of the hold;
+    * ``liftoff`` [m]: after touchdown, the largest height of the sole's lowest point above the
+      plane (the foot leaving it) and, once both halves of the sole carry load, the largest gap
+      at either end (the foot rolling off one end);
+    * ``final_posture`` [rad]: the largest |q − q_crouch| of any joint at the end of the hold;
+    * ``final_rate`` [rad/s]: the largest |q̇| of any joint over the hold's last ``rest_window``
+      [s] (at rest).
     """
 
     takeoff_time: PositiveFloat = 0.05
@@ -39,6 +50,11 @@ class SimulationTolerances(StrictModel):
     tracking: PositiveFloat = 0.05
     apex: PositiveFloat = 0.10
     touchdown_attitude: PositiveFloat = 0.05
+    landing_slip: PositiveFloat = 1e-3
+    liftoff: PositiveFloat = 1e-3
+    final_posture: PositiveFloat = 0.05
+    final_rate: PositiveFloat = 0.05
+    rest_window: PositiveFloat = 0.1
 
 
 class SimulationSettings(StrictModel):
@@ -57,6 +73,8 @@ class SimulationSettings(StrictModel):
     * ``contact``: MuJoCo's soft-contact parameters (:class:`jumpopt.export.ContactSettings`);
     * ``max_flight_time`` [s]: the run stops this long after the plan's end if the leg has not
       landed (or not left the ground);
+    * ``hold_time`` [s]: after a whole jump's landing the leg holds the plan's final crouch this
+      long (the run then ends; no touchdown stops it);
     * ``flight_confirmation`` [s]: take-off is the start of the first contact-free interval at least
       this long (shorter gaps are contact chatter);
     * ``record_interval`` [s]: spacing of the samples kept in the trace (events and the measures are
@@ -72,6 +90,7 @@ class SimulationSettings(StrictModel):
     friction: PositiveFloat | None = None
     contact: ContactSettings = ContactSettings()
     max_flight_time: PositiveFloat = 1.0
+    hold_time: PositiveFloat = 0.5
     flight_confirmation: PositiveFloat = 0.005
     record_interval: PositiveFloat = 1e-3
     tolerances: SimulationTolerances = SimulationTolerances()
@@ -82,6 +101,9 @@ class SimulationSettings(StrictModel):
             raise ValueError(f"contact.time_constant ({self.contact.time_constant} s) must be at least "
                              f"twice the timestep ({self.timestep} s): MuJoCo would stiffen it "
                              "silently; lower the timestep")
+        if self.tolerances.rest_window > self.hold_time:
+            raise ValueError(f"tolerances.rest_window ({self.tolerances.rest_window} s) must not "
+                             f"exceed hold_time ({self.hold_time} s): the rest is judged within the hold")
         return self
 
     @field_validator("kp", "kd", mode="before")

@@ -137,6 +137,10 @@ def solve_point(task: dict[str, Any]) -> dict[str, Any]:
         report = simulate_result(result)
         row.update(report.flat_row())
         files[SIMULATION_FILE] = json_text(report.to_dict())
+    if task.get("robustness") and result.success:
+        from ..robust import robustness_columns  # the optional ``sim`` extra, on the worker
+
+        row.update(robustness_columns(result, task["robustness"]))
     return {**answer, "outcome": outcome, "reason": reason, "limits": limits,
             "row": row, "files": files}
 
@@ -241,7 +245,8 @@ def _task(sweep: Sweep, key: TaskKey, warm_files: dict[str, str | None] | None,
     variant, point = key
     warm = None if warm_files is None else {"files": warm_files, "folder": str(warm_folder)}
     return {"variant": variant, "point": point, "problem": sweep.problems[key].to_data(),
-            "warm_start": warm, "simulate": sweep.simulate}
+            "warm_start": warm, "simulate": sweep.simulate,
+            "robustness": next(v.robustness for v in sweep.variants if v.name == variant)}
 
 
 class _RecentFiles:
