@@ -7,7 +7,9 @@ reference:
 
 * process times (new ``python`` processes): ``python -c "import casadi, numpy"`` is the reference;
   ``jumpopt --help``, ``import jumpopt.optimizer`` and ``jumpopt solve problems/optimized/case03.yaml``
-  with an empty solver cache (builds and stores the solver) and with a filled one (loads it);
+  with an empty solver cache (builds and stores the solver) and with a filled one (loads it), and
+  the same problem with ``collocation.jit: true`` and a filled cache (loads the compiled library;
+  the one compile that fills it is not timed);
 * in-process solver preparation for case 03 (N = 50, IPOPT): building a cold and a warm solver as
   before the cache (two ``nlpsol`` with ``expand``, each deriving its own functions) is the
   reference; the cache building one set of functions for both, and loading it from disk;
@@ -65,11 +67,23 @@ def interleaved(configurations: dict[str, Callable[[], float]], repeats: int) ->
     return {name: statistics.median(values) for name, values in samples.items()}
 
 
+def compiled_case(scratch: Path) -> Path:
+    """Case 03 with ``collocation.jit: true``, as a problem file in ``scratch``."""
+    text = CASE.read_text(encoding="utf-8")
+    text = text.replace("robot: ../robots/", f"robot: {CASE.parent.parent / 'robots'}/")
+    path = scratch / "case03_jit.yaml"
+    path.write_text(text.replace("\ncollocation:\n", "\ncollocation:\n  jit: true\n"), "utf-8")
+    return path
+
+
 def process_figures(scratch: Path, repeats: int) -> dict[str, float]:
     python = sys.executable
     solve = [python, "-m", "jumpopt", "solve", str(CASE), "--out", str(scratch / "out")]
+    compiled = [python, "-m", "jumpopt", "solve", str(compiled_case(scratch)), "--out",
+                str(scratch / "out_jit")]
     filled = scratch / "filled"
     process_time(solve, filled)                                      # fill it once, untimed
+    process_time(compiled, filled)
     counter = iter(range(10**6))
 
     def empty() -> Path:
@@ -83,6 +97,7 @@ def process_figures(scratch: Path, repeats: int) -> dict[str, float]:
             [python, "-c", "import jumpopt.optimizer"], filled),
         "jumpopt solve case03, empty cache": lambda: process_time(solve, empty()),
         "jumpopt solve case03, filled cache": lambda: process_time(solve, filled),
+        "jumpopt solve case03 (jit), filled cache": lambda: process_time(compiled, filled),
     }, repeats)
 
 
