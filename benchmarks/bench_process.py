@@ -18,8 +18,11 @@ reference:
   reference and a filled one (its workers load the solver instead of building it).
 
 Run from the repository root: ``python benchmarks/bench_process.py [--repeats 5]
-[--sweep-repeats 3] [--json results/benchmarks/bench_process.json]``. The machine (CPU, cores) and
-its load average before and after are printed and stored: other processes inflate the times.
+[--sweep-repeats 3] [--before CHECKOUT] [--json results/benchmarks/bench_process.json]``, where
+``--before`` names a checkout of an earlier commit whose ``jumpopt solve`` is timed as well (run
+from that folder, so it imports that code; e.g. ``git worktree add --detach /tmp/before 7687dfc``).
+The machine (CPU, cores) and its load average before and after are printed and stored: other
+processes inflate the times.
 """
 
 from __future__ import annotations
@@ -49,11 +52,12 @@ def machine() -> dict[str, object]:
             "load_average": list(os.getloadavg())}
 
 
-def process_time(command: list[str], cache: Path) -> float:
-    """Wall time [s] of one process run from the repository root with solver cache ``cache``."""
+def process_time(command: list[str], cache: Path, cwd: Path = REPO) -> float:
+    """Wall time [s] of one process run in ``cwd`` (default: this repository) with solver cache
+    ``cache``."""
     env = {**os.environ, CACHE_VARIABLE: str(cache)}
     start = time.perf_counter()
-    subprocess.run(command, cwd=REPO, env=env, check=True, capture_output=True)
+    subprocess.run(command, cwd=cwd, env=env, check=True, capture_output=True)
     return time.perf_counter() - start
 
 
@@ -76,7 +80,7 @@ def compiled_case(scratch: Path) -> Path:
     return path
 
 
-def process_figures(scratch: Path, repeats: int) -> dict[str, float]:
+def process_figures(scratch: Path, repeats: int, before: Path | None) -> dict[str, float]:
     python = sys.executable
     solve = [python, "-m", "jumpopt", "solve", str(CASE), "--out", str(scratch / "out")]
     compiled = [python, "-m", "jumpopt", "solve", str(compiled_case(scratch)), "--out",
@@ -89,7 +93,7 @@ def process_figures(scratch: Path, repeats: int) -> dict[str, float]:
     def empty() -> Path:
         return scratch / f"empty{next(counter)}"
 
-    return interleaved({
+    configurations = {
         "bare import casadi, numpy": lambda: process_time(
             [python, "-c", "import casadi, numpy"], filled),
         "jumpopt --help": lambda: process_time([python, "-m", "jumpopt", "--help"], filled),
@@ -98,7 +102,11 @@ def process_figures(scratch: Path, repeats: int) -> dict[str, float]:
         "jumpopt solve case03, empty cache": lambda: process_time(solve, empty()),
         "jumpopt solve case03, filled cache": lambda: process_time(solve, filled),
         "jumpopt solve case03 (jit), filled cache": lambda: process_time(compiled, filled),
-    }, repeats)
+    }
+    if before is not None:
+        configurations[f"jumpopt solve case03, code of {before}"] = lambda: process_time(
+            solve, scratch / f"before{next(counter)}", cwd=before)
+    return interleaved(configurations, repeats)
 
 
 def preparation_figures(scratch: Path, repeats: int) -> dict[str, float]:
@@ -172,13 +180,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--sweep-repeats", type=int, default=3)
+    parser.add_argument("--before", type=Path, default=None,
+                        help="checkout of an earlier commit, timed as a reference")
     parser.add_argument("--json", default=str(REPO / "results" / "benchmarks" /
                                               "bench_process.json"))
     args = parser.parse_args()
     before = machine()
     with tempfile.TemporaryDirectory() as folder:
         scratch = Path(folder)
-        processes = process_figures(scratch, args.repeats)
+        processes = process_figures(scratch, args.repeats, args.before)
         preparation = preparation_figures(scratch, args.repeats)
         sweeps = sweep_figures(scratch, args.sweep_repeats)
     after = os.getloadavg()
