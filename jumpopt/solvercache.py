@@ -21,7 +21,8 @@ header (format, key, CasADi version, the payload's file name, length and SHA-256
 ``KEY-SHA.casadi`` (or ``.so``). Both are written to a temporary file and moved into place with
 :func:`os.replace`, so processes filling one entry at once leave one good entry. An entry whose
 header or payload does not check out (truncated, other version, other key, unreadable), or whose
-functions disagree with the NLP at a probe point, is rebuilt and overwritten, never used.
+functions disagree with the NLP at a probe point, is rebuilt and overwritten, never used. The
+folder keeps the :data:`MAX_ENTRIES` most recently used entries.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ import hashlib
 import json
 import os
 import tempfile
+import time
 import warnings
 from collections.abc import Callable
 from pathlib import Path
@@ -47,6 +49,8 @@ ENTRY_FORMAT = 1
 #: solver's ``lam_p`` output, which jumpopt does not use; at N = 50 it has 73,600 SX instructions,
 #: the Hessian 112,982), the solution being otherwise bit for bit the same. FATROP needs it.
 CHEAP_OPTIONS = {"no_nlp_grad": True, "calc_lam_p": False}
+#: Entries kept in the cache folder: storing one more removes the least recently used.
+MAX_ENTRIES = 24
 #: The derivative functions IPOPT accepts as options, by option name and nlpsol function name.
 _DERIVATIVES = {"grad_f": "nlp_grad_f", "jac_g": "nlp_jac_g", "hess_lag": "nlp_hess_l"}
 
@@ -236,7 +240,13 @@ def _entry_payload(folder: Path, key: str, suffix: str) -> Path | None:
                  and _sha256(payload) == header["sha256"])
     except (OSError, ValueError, KeyError, TypeError):
         return None
-    return payload if valid else None
+    if not valid:
+        return None
+    try:
+        os.utime(folder / f"{key}.json")      # marks the entry as used (see :func:`_evict`)
+    except OSError:
+        pass
+    return payload
 
 
 def _load_functions(folder: Path, key: str) -> list[ca.Function] | None:
@@ -275,7 +285,36 @@ def _store_payload(folder: Path, key: str, built: Path, suffix: str) -> Path:
               "jumpopt": __version__, "payload": payload.name,
               "length": payload.stat().st_size, "sha256": sha}
     _atomic_write(folder / f"{key}.json", json.dumps(header, indent=1))
+    _evict(folder)
     return payload
+
+
+def _evict(folder: Path) -> None:
+    """Remove all but the :data:`MAX_ENTRIES` most recently used entries, and payloads no header names
+    that are over an hour old (left by a process that stopped between its two writes)."""
+    headers = sorted(folder.glob("*.json"), key=_mtime, reverse=True)
+    named = set()
+    for rank, header in enumerate(headers):
+        try:
+            payload = str(json.loads(header.read_text(encoding="utf-8"))["payload"])
+        except (OSError, ValueError, KeyError, TypeError):
+            payload = ""
+        if rank < MAX_ENTRIES:
+            named.add(payload)
+            continue
+        header.unlink(missing_ok=True)
+        if payload:
+            (folder / payload).unlink(missing_ok=True)
+    for path in [*folder.glob("*.casadi"), *folder.glob("*.so")]:
+        if path.name not in named and _mtime(path) < time.time() - 3600:
+            path.unlink(missing_ok=True)
+
+
+def _mtime(path: Path) -> float:
+    try:
+        return path.stat().st_mtime
+    except OSError:                             # removed meanwhile by another process
+        return 0.0
 
 
 def _atomic_write(path: Path, text: str) -> None:

@@ -6,7 +6,9 @@ from __future__ import annotations
 import hashlib
 import json
 import multiprocessing
+import os
 import shutil
+import time
 
 import casadi as ca
 import pytest
@@ -184,3 +186,19 @@ def test_a_compiled_entry_is_loaded_without_generating_code(cache, monkeypatch):
                                   "sha256": hashlib.sha256(b"not a library").hexdigest()}))
     third = solve_tiny(solvercache.solver("tiny", tiny_nlp(), "ipopt", IPOPT, jit=True))
     assert len(compiles) == 2 and third[0] == pytest.approx(first[0], rel=1e-9)
+
+
+def test_the_least_recently_used_entries_and_stale_orphans_are_removed(cache, monkeypatch):
+    monkeypatch.setattr(solvercache, "MAX_ENTRIES", 2)
+    orphan = cache / "0123-4567.casadi"
+    orphan.write_bytes(b"left by a process that stopped")
+    os.utime(orphan, (time.time() - 7200, time.time() - 7200))
+    for name in ("a", "b"):
+        solvercache.solver(name, tiny_nlp(), "ipopt", IPOPT)
+    solvercache.clear_memory()
+    solvercache.solver("a", tiny_nlp(), "ipopt", IPOPT)          # loaded: now the newest use
+    solvercache.solver("c", tiny_nlp(), "ipopt", IPOPT)
+    keys = {solvercache.entry_key(name, "ipopt", False): name for name in "abc"}
+    kept = {keys[path.stem] for path in cache.glob("*.json")}
+    assert kept == {"a", "c"}
+    assert len(list(cache.glob("*.casadi"))) == 2 and not orphan.exists()
