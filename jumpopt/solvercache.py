@@ -169,9 +169,12 @@ def _compiled(structure: str, nlp: dict[str, ca.MX], plugin: str,
     if library is None:
         def template() -> ca.Function:
             return ca.nlpsol("collocation_template", plugin, nlp, {**options, "expand": False})
-        with tempfile.TemporaryDirectory(dir=_ensure(folder)) as scratch:
-            built = compile_library(template, Path(scratch))
-            library = _store_payload(folder, key, built, ".so")
+        try:
+            with tempfile.TemporaryDirectory(dir=_ensure(folder)) as scratch:
+                built = compile_library(template, Path(scratch))
+                library = _store_payload(folder, key, built, ".so")
+        except OSError as exc:           # the library must live in the cache to be loaded
+            raise CompilerUnavailable(f"solver cache {folder} is not writable ({exc})") from exc
     return ca.nlpsol("collocation", plugin, str(library), options)
 
 

@@ -202,3 +202,16 @@ def test_the_least_recently_used_entries_and_stale_orphans_are_removed(cache, mo
     kept = {keys[path.stem] for path in cache.glob("*.json")}
     assert kept == {"a", "c"}
     assert len(list(cache.glob("*.casadi"))) == 2 and not orphan.exists()
+
+
+@pytest.mark.parametrize("jit", [False, True])
+def test_an_unwritable_cache_folder_warns_and_solves(tmp_path, monkeypatch, jit):
+    blocked = tmp_path / "a_file"
+    blocked.write_text("not a folder")
+    monkeypatch.setenv(CACHE_VARIABLE, str(blocked))
+    solvercache.clear_memory()
+    with pytest.warns(UserWarning, match=r"solver cache .*a_file is not writable"):
+        objective, _ = solve_tiny(solvercache.solver("tiny", tiny_nlp(), "ipopt", IPOPT, jit=jit))
+    assert objective == pytest.approx(solve_tiny(ca.nlpsol("f", "ipopt", tiny_nlp(), IPOPT))[0],
+                                      rel=1e-9)
+    solvercache.clear_memory()
