@@ -25,13 +25,13 @@ step that crosses the plane.
 from __future__ import annotations
 
 import functools
-import math
 from dataclasses import asdict, dataclass
 
 import casadi as ca
 import numpy as np
 
 from .flight import Landing
+from .plane import sole_angle
 from .robot import LegModel
 
 FLIGHT_MODES = ("locked", "eq39", "eq39_printed")
@@ -119,7 +119,7 @@ def fly(model: LegModel, phi: float, q: np.ndarray, qd: np.ndarray, mode: str = 
     dynamics = _dynamics(model)
     floating = model.floating
     q = np.asarray(q, dtype=float)
-    base = np.array([0.0, 0.0, -phi - math.pi / 2])
+    base = np.array([0.0, 0.0, sole_angle(phi)])
     taken_off = np.concatenate([base, q])
     base_rate = np.asarray(dynamics.lock(taken_off, np.concatenate([np.zeros(3), qd]))).ravel()
     correction = 0.0
@@ -187,7 +187,7 @@ def _touchdown(model: LegModel, phi: float, t: np.ndarray, Q: np.ndarray,
     cog = np.asarray(floating.com(final)).ravel()
     toe_y, heel_y = float(sole[1, 0]), float(sole[1, 1])
     energies = [sum(float(e) for e in floating.energy(Q[k], dQ[k])) for k in (0, -1)]
-    plane_angle = -phi - math.pi / 2
+    plane_angle = sole_angle(phi)
     return Touchdown(
         time=float(t[-1]), attitude_error=float(final[2] - plane_angle), first_contact=first,
         ankle_x=float(ankle[0]), ankle_y=float(ankle[1]), cog_y=float(cog[1]),

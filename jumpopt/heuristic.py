@@ -31,6 +31,7 @@ from .metrics import (
     threshold_crossings,
     touchdown_summary,
 )
+from .plane import sole_angle
 from .problem import JumpProblem
 from .result import PlanResult
 from .robot import LegModel, leg_model
@@ -247,7 +248,7 @@ def with_free_flight(model: LegModel, phi: float, pushoff: Trajectory, landing: 
     ddQ = np.gradient(dQ, t, axis=0)
     flight = evaluate_flight_samples(model, pushoff.t[-1] + t, Q, dQ, ddQ)
     fields = dict(pushoff.__dict__)
-    fields["foot"] = np.tile([0.0, 0.0, -phi - math.pi / 2], (len(pushoff), 1))
+    fields["foot"] = np.tile([0.0, 0.0, sole_angle(phi)], (len(pushoff), 1))
     trajectory = Trajectory.concatenate([Trajectory(**fields), flight], ["pushoff", "flight"])
     phases = {
         "pushoff": {"duration": float(pushoff.t[-1])},

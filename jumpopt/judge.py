@@ -12,21 +12,18 @@ The continuous motion of a plan is the planner's own:
 
 * ``heuristic``: the CoM law and inverse kinematics, rebuilt from the result's problem
   (:class:`jumpopt.heuristic.HeuristicPlan`), exact at every instant;
-* ``collocation`` (trapezoidal): the interpolant consistent with the scheme, rebuilt from the knots
-  in ``details["knots"]`` (:func:`jumpopt.interpolation.dense_states`);
-* anything else (e.g. a Hermite–Simpson result, whose midpoint values a result does not keep): the
-  result's own samples, interpolated between them (:func:`jumpopt.metrics.sampled_motion`).
+* ``collocation``: the push-off stage's interpolant (the scheme's polynomials, exact between the
+  knots), rebuilt from ``details["stages"]`` (:class:`jumpopt.ocp.stages.StageInterpolant`);
+* anything else: the result's own samples, interpolated between them
+  (:func:`jumpopt.metrics.sampled_motion`).
 """
 
 from __future__ import annotations
 
 from dataclasses import replace
 
-import numpy as np
-
 from .errors import ProblemError, ResultError
 from .heuristic import HeuristicPlan
-from .interpolation import trapezoidal_states
 from .metrics import (
     DENSE_SAMPLES,
     Motion,
@@ -53,10 +50,9 @@ def plan_motion(result: PlanResult) -> tuple[str, Motion]:
                               f"plan takes off at {plan.takeoff_time:.9g} s: the result does not "
                               "match its problem")
         return "heuristic plan", plan.states
-    knots = result.details.get("knots")
-    scheme = result.details.get("structure", {}).get("scheme")
-    if result.method == "collocation" and knots and scheme == "trapezoidal":
-        return "collocation knots (trapezoidal interpolant)", _trapezoidal_motion(knots)
+    stage = result.details.get("stages", {}).get("pushoff")
+    if result.method == "collocation" and stage:
+        return "collocation interpolant", _stage_motion(stage)
     if result.problem.evaluation.mode == "paper":
         raise ProblemError(
             f"{result.problem.name or 'problem'}: evaluation.mode: 'paper' samples joint rates by "
@@ -65,17 +61,13 @@ def plan_motion(result: PlanResult) -> tuple[str, Motion]:
     return "samples", sampled_motion(pushoff)
 
 
-def _trapezoidal_motion(knots: dict[str, list]) -> Motion:
+def _stage_motion(data: dict) -> Motion:
+    from .ocp.stages import StageInterpolant  # the optimizer's wing, imported when needed
+
     try:
-        t = np.asarray(knots["t"], dtype=float)
-        q, qd, qdd = (np.asarray(knots[name], dtype=float).T for name in ("q", "qd", "qdd"))
+        return StageInterpolant.from_data(data).motion
     except (KeyError, TypeError, ValueError) as exc:
-        raise ResultError(f"details.knots: malformed collocation knots ({exc})") from None
-
-    def motion(instants: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return trapezoidal_states(q, qd, qdd, float(t[-1]), instants)
-
-    return motion
+        raise ResultError(f"details.stages.pushoff: malformed collocation stage ({exc})") from None
 
 
 def dense_motion(result: PlanResult, samples: int = DENSE_SAMPLES,

@@ -21,6 +21,7 @@ import numpy as np
 
 from .errors import PostureError
 from .flight import Landing, landing_attitude_errors, paper_landing_estimate
+from .plane import sole_angle
 from .problem import MetricSettings
 from .robot import JOINTS, LegModel
 from .trajectory import Trajectory
@@ -407,10 +408,11 @@ def _force_crossings(model: LegModel, phi: float, motion: Motion, dense: Traject
 
 
 def evaluate_flight_samples(model: LegModel, t: np.ndarray, Q: np.ndarray, dQ: np.ndarray,
-                            ddQ: np.ndarray) -> Trajectory:
+                            ddQ: np.ndarray, tau: np.ndarray | None = None) -> Trajectory:
     """The trajectory table of a free flight: ``Q``, ``dQ``, ``ddQ`` (n, 6) of the floating chain.
 
-    Torques are the joint rows of the floating-base inverse dynamics; the ZMP is undefined (NaN)
+    ``tau`` (n, 3) [N·m] is the plan's own torque when it has one; by default the torques are the
+    joint rows of the floating-base inverse dynamics of the motion. The ZMP is undefined (NaN)
     and the ground reaction zero; ``foot`` holds the toe's position and the sole's angle.
     """
     floating = model.floating
@@ -418,7 +420,8 @@ def evaluate_flight_samples(model: LegModel, t: np.ndarray, Q: np.ndarray, dQ: n
     Q, dQ, ddQ = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (Q, dQ, ddQ))
     forces = np.asarray(floating.inverse_dynamics.map(count)(Q.T, dQ.T, ddQ.T)).T
     return Trajectory(
-        t=np.asarray(t, dtype=float), q=Q[:, 3:], qd=dQ[:, 3:], qdd=ddQ[:, 3:], tau=forces[:, 3:],
+        t=np.asarray(t, dtype=float), q=Q[:, 3:], qd=dQ[:, 3:], qdd=ddQ[:, 3:],
+        tau=forces[:, 3:] if tau is None else np.asarray(tau, dtype=float),
         com=np.asarray(floating.com.map(count)(Q.T)).T,
         com_velocity=np.asarray(floating.com_velocity.map(count)(Q.T, dQ.T)).T,
         zmp_y=np.full(count, math.nan),
@@ -435,7 +438,7 @@ def on_landed_foot(trajectory: Trajectory, toe: np.ndarray, phi: float) -> Traje
         com=trajectory.com + toe[None, :], com_velocity=trajectory.com_velocity,
         zmp_y=trajectory.zmp_y + toe[1], momentum=trajectory.momentum,
         grf_normal=trajectory.grf_normal, grf_tangential=trajectory.grf_tangential,
-        foot=np.tile([toe[0], toe[1], -phi - math.pi / 2], (count, 1)))
+        foot=np.tile([toe[0], toe[1], sole_angle(phi)], (count, 1)))
 
 
 def touchdown_summary(model: LegModel, phi: float, Q: np.ndarray, dQ: np.ndarray,
@@ -450,7 +453,7 @@ def touchdown_summary(model: LegModel, phi: float, Q: np.ndarray, dQ: np.ndarray
     toe_y, heel_y = float(sole[1, 0]), float(sole[1, 1])
     margin = min(max(toe_y, heel_y) - cog_y, cog_y - min(toe_y, heel_y))
     return {
-        "attitude_error": float(Q[2] + phi + math.pi / 2),
+        "attitude_error": float(Q[2] - sole_angle(phi)),
         "toe_x": float(sole[0, 0]), "toe_y": toe_y, "heel_y": heel_y,
         "toe_height": float(heights[0]), "heel_height": float(heights[1]),
         "first_contact": "both" if abs(heights[0] - heights[1]) <= 1e-9 else

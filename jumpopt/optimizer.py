@@ -1,12 +1,15 @@
-"""The optimizer as a planner session: build NLPs once, solve many problems, report failures as data.
+"""The optimizer as a planner session: build NLPs once, solve many problems, refine meshes until
+every check holds between the knots, report failures as data.
 
-:class:`CollocationPlanner` keeps one :class:`~jumpopt.collocation.CollocationNLP` per
-:class:`~jumpopt.collocation.Structure` and one CasADi solver per option set, so a sweep over tilt,
-speed, μ or limits re-solves one built NLP with new parameter values and bounds. A solve starts
-from the heuristic's plan resampled to the knots, or from an earlier result (primal and dual, with
-IPOPT's warm-start settings, when the structure is the same). Its result is an ordinary
-:class:`~jumpopt.result.PlanResult` whose trajectory is the collocation solution re-evaluated on a
-dense grid by the shared metric code.
+:class:`CollocationPlanner` keeps one :class:`~jumpopt.ocp.transcription.Transcription` per
+:class:`~jumpopt.ocp.transcription.Structure` (which includes the meshes) and one CasADi solver per
+option set, so a sweep over tilt, speed, μ or limits re-solves one built NLP with new parameter
+values and bounds. A solve starts from the heuristic's plan (or, for a whole jump, from the
+optimized push-off), or from an earlier result: primal and dual when the structure is the same,
+else its interpolants resampled. With ``collocation.refine`` (the default), the solution is then
+checked between its knots (:mod:`jumpopt.ocp.refine`) and the NLP re-solved on a mesh refined
+where a check fails, until every check holds or the cap is reached. Its result is an ordinary
+:class:`~jumpopt.result.PlanResult` whose samples come from the stages' interpolants.
 """
 
 from __future__ import annotations
@@ -20,23 +23,32 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .collocation import CollocationNLP, Structure
 from .errors import ProblemError
 from .flight import paper_landing_estimate
-from .fulljump import JumpNLP
 from .heuristic import HeuristicPlan, backward_differences
-from .interpolation import dense_states
 from .jit import CompilerUnavailable, compiled_solver
 from .metrics import PAPER_MARGIN_FRACTION, evaluate_samples, summarize, threshold_crossings
-from .phased import assemble, crouch_posture, phase_bounds, phase_guess, phase_parameters
+from .ocp.guess import StageMotion, heuristic_pushoff, whole_jump
+from .ocp.junctions import crouch_posture
+from .ocp.mesh import Mesh
+from .ocp.refine import measure
+from .ocp.samples import stance_samples
+from .ocp.samples import whole_jump as whole_jump_samples
+from .ocp.stages import StageInterpolant, takeoff_height
+from .ocp.transcription import (
+    Structure,
+    Transcription,
+    parameter_vector,
+    stage_knots,
+    variable_bounds,
+)
 from .problem import JumpProblem
 from .result import PlanResult
 from .robot import JOINTS, LegModel, leg_model
-from .stagewise import StagewiseNLP
 
 #: IPOPT settings of a warm start (primal and dual from a neighbouring solution). With the adaptive
-#: μ a re-solve 1° away takes 3 iterations (12 ms) and matches a cold solve to 6e-9 in the
-#: objective; the monotone μ took 6 (21 ms) and matched to 1e-7 (benchmarks/bench_collocation.py).
+#: μ a re-solve 1° away takes 3 iterations and matches a cold solve to 1e-8 in the objective
+#: (benchmarks/bench_collocation.py).
 WARM_START_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-6, "mu_strategy": "adaptive",
                       "warm_start_bound_push": 1e-9, "warm_start_bound_frac": 1e-9,
                       "warm_start_slack_bound_push": 1e-9, "warm_start_slack_bound_frac": 1e-9,
@@ -46,7 +58,7 @@ WARM_START_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-6, "mu_strat
 COLD_START_OPTIONS = {"mu_strategy": "adaptive", "bound_mult_init_method": "mu-based"}
 #: Statuses CasADi reports for a converged IPOPT or FATROP solve.
 _CONVERGED = {"Solve_Succeeded", "Solved_To_Acceptable_Level", "Success"}
-#: Constraint groups a failure report names, with the limit family that relaxing would address.
+#: Limit families a failure report tries relaxing, one at a time.
 _LIMIT_FAMILIES = ("torque_limit", "velocity_limit", "position_limit", "torque_rate_limit",
                    "actuator_envelope", "friction", "zmp_margin", "duration")
 
@@ -63,57 +75,55 @@ class SolveOutcome:
     stats: dict[str, Any]
 
 
+@dataclass(frozen=True)
+class Attempt:
+    """One solve on one mesh: the transcription, its parameters and bounds, the outcome."""
+
+    transcription: Transcription
+    params: np.ndarray
+    lbx: np.ndarray
+    ubx: np.ndarray
+    guess: np.ndarray
+    outcome: SolveOutcome
+    warm: bool
+
+
 class CollocationPlanner:
     """A planner session for ``method: collocation`` (see :class:`jumpopt.planners.Planner`)."""
 
     def __init__(self) -> None:
-        self._nlps: dict[Structure, CollocationNLP] = {}
+        self._nlps: dict[Structure, Transcription] = {}
         self._solvers: dict[tuple[Structure, str], ca.Function] = {}
 
     # -- building ------------------------------------------------------------------------------
-    def nlp(self, problem: JumpProblem) -> CollocationNLP:
-        """The built NLP of ``problem``'s structure (built on first use)."""
-        structure = Structure.of(problem)
+    def nlp(self, problem: JumpProblem, meshes: tuple[Mesh, ...] | None = None) -> Transcription:
+        """The built transcription of ``problem``'s structure on ``meshes`` (default uniform)."""
+        structure = Structure.of(problem, meshes)
         if structure not in self._nlps:
-            model = leg_model(problem.robot)
-            if "flight" in structure.phases:
-                if structure.solver == "fatrop":
-                    raise ProblemError("collocation.solver: fatrop solves the push-off alone; a "
-                                       "problem with a flight phase needs ipopt")
-                self._nlps[structure] = JumpNLP(model, structure)
-            elif structure.solver == "fatrop":
-                settings = problem.collocation
-                if (settings.scheme, settings.dynamics) != ("trapezoidal", "inverse"):
-                    raise ProblemError(
-                        "collocation.solver: fatrop solves the stage-wise form of the trapezoidal, "
-                        f"inverse-dynamics NLP; got scheme {settings.scheme!r}, dynamics "
-                        f"{settings.dynamics!r}")
-                self._nlps[structure] = StagewiseNLP(model, structure)
-            else:
-                self._nlps[structure] = CollocationNLP(model, structure)
+            self._nlps[structure] = Transcription(leg_model(problem.robot), structure)
         return self._nlps[structure]
 
     def prepare(self, problem: JumpProblem, warm: bool = False) -> None:
-        """Build (or load) everything ``problem`` needs, without solving it."""
-        self._solver(problem, warm)
+        """Build (or load) everything ``problem`` needs on its initial meshes, without solving."""
+        self._solver(problem, self.nlp(problem), warm)
 
-    def _solver(self, problem: JumpProblem, warm: bool) -> ca.Function:
-        nlp = self.nlp(problem)
+    def _solver(self, problem: JumpProblem, nlp: Transcription, warm: bool) -> ca.Function:
         settings = problem.collocation
         options = _solver_options(problem, warm)
         key = (nlp.structure, repr(sorted(options.items())))
         if key not in self._solvers:
+            extra = {}
+            if settings.solver == "fatrop":
+                extra = {"structure_detection": "auto", "equality": nlp.equality}
             solver = None
             if settings.jit:
                 try:
-                    solver = compiled_solver(nlp, settings.solver, options)
+                    solver = compiled_solver(nlp, settings.solver, {**options, **extra})
                 except CompilerUnavailable as exc:
                     warnings.warn(f"{exc}; using interpreted evaluation", stacklevel=2)
             if solver is None:
-                extra = {"expand": True}
-                if settings.solver == "fatrop":
-                    extra.update(structure_detection="auto", equality=nlp.equality)
-                solver = ca.nlpsol("collocation", settings.solver, nlp.nlp(), {**options, **extra})
+                solver = ca.nlpsol("collocation", settings.solver, nlp.nlp(),
+                                   {**options, **extra, "expand": True})
             self._solvers[key] = solver
         return self._solvers[key]
 
@@ -126,37 +136,101 @@ class CollocationPlanner:
         start = _start_posture(plan)
         check_limits(problem, model, start)
         crouch = crouch_posture(problem, model) if "landing" in problem.phases else None
-        nlp = self.nlp(problem)
+        started = time.perf_counter()
+        meshes, guess_source = self._initial_meshes(problem, warm_start)
+        attempt = self._attempt(problem, meshes, start, crouch, plan, guess_source)
+        settings = problem.collocation.refine
+        rounds: list[dict] = []
+        iterations = int(attempt.outcome.stats.get("iter_count", 0))
+        note = ""
+        while settings.enabled and attempt.outcome.success:
+            report = measure(problem, model, attempt.transcription, attempt.outcome.x)
+            rounds.append(report.summary())
+            if report.ok:
+                break
+            if len(rounds) > settings.max_rounds:
+                note = (f"mesh refinement stopped after {settings.max_rounds} rounds "
+                        f"(collocation.refine.max_rounds) with checks failing between the knots: "
+                        f"{report.describe()}")
+                break
+            refined = tuple(mesh.split(report.intervals.get(stage.name, ()))
+                            for mesh, stage in zip(meshes, attempt.transcription.stages,
+                                                   strict=True))
+            if max(mesh.knots for mesh in refined) > settings.max_knots:
+                note = (f"mesh refinement stopped at the knot cap {settings.max_knots} "
+                        f"(collocation.refine.max_knots) with checks failing between the knots: "
+                        f"{report.describe()}")
+                break
+            previous = attempt.transcription.interpolants(attempt.outcome.x)
+            meshes = refined
+            attempt = self._attempt(problem, meshes, start, crouch, plan,
+                                    {name: StageMotion.of(i) for name, i in previous.items()})
+            iterations += int(attempt.outcome.stats.get("iter_count", 0))
+        message = ""
+        if not attempt.outcome.success:
+            message = self._diagnose(problem, attempt)
+        elif note:
+            message = note
+        elapsed = time.perf_counter() - started
+        refinement = {"enabled": settings.enabled, "rounds": rounds, "iterations": iterations,
+                      "knots": {stage.name: stage.knots
+                                for stage in attempt.transcription.stages},
+                      "converged": bool(not note and (not rounds or rounds[-1]["ok"]))}
+        return build_result(problem, model, attempt, message, elapsed, refinement,
+                            refined_ok=not note)
+
+    def _initial_meshes(self, problem: JumpProblem, warm_start: PlanResult | None):
+        """The meshes to start on (a compatible warm start's, else uniform) and the guess:
+        ``None`` (the heuristic), the warm start's solution (a dict) or its stage motions."""
+        uniform = tuple(Mesh.uniform(k) for k in stage_knots(problem))
+        if warm_start is None or not warm_start.success or warm_start.method != "collocation":
+            return uniform, None
+        solution = warm_start.solution or {}
+        meshes = solution.get("meshes")
+        if meshes and tuple(warm_start.problem.phases) == tuple(problem.phases):
+            candidate = tuple(Mesh(tuple(m)) for m in meshes)
+            if Structure.of(problem, candidate).key() == solution.get("structure"):
+                return candidate, solution
+        stages = warm_start.details.get("stages", {})
+        motions = {name: StageMotion.of(StageInterpolant.from_data(data))
+                   for name, data in stages.items() if name in problem.phases}
+        return uniform, (motions or None)
+
+    def _attempt(self, problem, meshes, start, crouch, plan, source) -> Attempt:
+        nlp = self.nlp(problem, meshes)
         params = parameter_vector(nlp, problem)
         lbx, ubx = variable_bounds(nlp, problem, start, crouch)
-        guess, duals = self._initial_point(nlp, problem, plan, warm_start, crouch)
-        started = time.perf_counter()
+        duals = None
+        if isinstance(source, dict) and "x" in source:
+            guess = np.asarray(source["x"])
+            duals = (np.asarray(source["lam_g"]), np.asarray(source["lam_x"]))
+        else:
+            guess = self._guess(problem, nlp, plan, crouch, source)
         outcome = self._run(problem, nlp, guess, duals, params, lbx, ubx)
-        message = ""
-        if not outcome.success:
-            message = self._diagnose(problem, nlp, outcome, params, lbx, ubx, guess)
-        elapsed = time.perf_counter() - started
-        return build_result(problem, model, nlp, outcome, params, message, elapsed,
-                            warm=duals is not None)
+        return Attempt(nlp, params, lbx, ubx, guess, outcome, warm=duals is not None)
 
-    def _initial_point(self, nlp: CollocationNLP, problem: JumpProblem, plan: HeuristicPlan,
-                       warm_start: PlanResult | None, crouch: np.ndarray | None):
-        solution = (warm_start.solution if warm_start is not None else None) or {}
-        if solution.get("structure") == nlp.structure.key() and solution.get("success", False):
-            duals = (np.asarray(solution["lam_g"]), np.asarray(solution["lam_x"]))
-            return np.asarray(solution["x"]), duals
-        if warm_start is not None and warm_start.success and warm_start.method == "collocation" \
-                and not isinstance(nlp, JumpNLP):
-            return _resample_result(nlp, warm_start), None
-        if isinstance(nlp, JumpNLP):         # stage the guess on the optimized push-off
+    def _guess(self, problem, nlp: Transcription, plan: HeuristicPlan, crouch,
+               motions: dict[str, StageMotion] | None) -> np.ndarray:
+        motions = dict(motions or {})
+        if "pushoff" not in motions:
+            motions["pushoff"] = self._pushoff_guess(problem, plan)
+        if any(name not in motions for name in problem.phases):
+            motions = {**whole_jump(plan.model, plan.phi, tuple(problem.phases),
+                                    motions["pushoff"], crouch), **motions}
+        return pack_guess(nlp, motions, problem.tilt)
+
+    def _pushoff_guess(self, problem: JumpProblem, plan: HeuristicPlan) -> StageMotion:
+        """The heuristic's push-off; for a whole jump, the optimized push-off when it solves."""
+        if len(problem.phases) > 1:
             pushoff_problem = problem.model_copy(update={"phases": ("pushoff",)})
             pushoff = self.solve(pushoff_problem)
             if pushoff.success:
-                return staged_guess(nlp, self.nlp(pushoff_problem), pushoff, crouch), None
-        return heuristic_guess(nlp, plan, crouch), None
+                data = pushoff.details["stages"]["pushoff"]
+                return StageMotion.of(StageInterpolant.from_data(data))
+        return heuristic_pushoff(plan)
 
     def _run(self, problem, nlp, x0, duals, params, lbx, ubx) -> SolveOutcome:
-        solver = self._solver(problem, warm=duals is not None)
+        solver = self._solver(problem, nlp, warm=duals is not None)
         arguments = {"x0": x0, "p": params, "lbx": lbx, "ubx": ubx, "lbg": nlp.lbg, "ubg": nlp.ubg}
         if duals is not None:
             arguments.update(lam_g0=duals[0], lam_x0=duals[1])
@@ -174,15 +248,16 @@ class CollocationPlanner:
                             lam_x=np.asarray(raw["lam_x"]).ravel(), status=status,
                             success=success, stats=stats)
 
-    def _diagnose(self, problem, nlp, outcome, params, lbx, ubx, guess) -> str:
+    def _diagnose(self, problem: JumpProblem, attempt: Attempt) -> str:
         """Name the largest violated constraint group and, by relaxing one limit family at a
         time, the limit that makes the problem infeasible."""
-        value, where = _max_violation(nlp, outcome.x, params, lbx, ubx)
+        nlp, outcome = attempt.transcription, attempt.outcome
+        value, where = _max_violation(nlp, outcome.x, attempt.params, attempt.lbx, attempt.ubx)
         lines = [f"the optimizer did not converge ({outcome.status}); the largest violation at "
                  f"the last iterate is {where} ({value:.3g})"]
         for family in _LIMIT_FAMILIES:
-            relaxed_params, relaxed_lbx, relaxed_ubx = relax(nlp, problem, family, params, lbx, ubx)
-            trial = self._run(problem, nlp, guess, None, relaxed_params, relaxed_lbx, relaxed_ubx)
+            params, lbx, ubx = relax(nlp, family, attempt.params, attempt.lbx, attempt.ubx)
+            trial = self._run(problem, nlp, attempt.guess, None, params, lbx, ubx)
             if trial.success:
                 lines.append(f"relaxing {family} makes it solvable: "
                              + _needed(nlp, problem, family, trial.x))
@@ -192,7 +267,34 @@ class CollocationPlanner:
         return "; ".join(lines)
 
 
-# -- options, parameters and bounds --------------------------------------------------------------
+def pack_guess(nlp: Transcription, motions: dict[str, StageMotion], phi: float) -> np.ndarray:
+    """A decision vector sampling each stage's guess motion on its mesh (with the junction
+    controls and the peak slacks that follow from them); ``phi`` the tilt [rad]."""
+    values: dict[str, dict[str, np.ndarray]] = {}
+    for stage in nlp.stages:
+        motion = motions[stage.name]
+        extra = {}
+        if "takeoff_height" in stage.carried:
+            q_to = motions["pushoff"].end()[0]
+            extra["takeoff_height"] = float(takeoff_height(nlp.model, q_to, phi))
+        values[stage.name] = stage.guess(motion.motion, motion.duration, extra)
+    for junction in nlp.junctions:
+        for block in junction.control_blocks():
+            after = motions[junction.after.name]
+            name = f"{junction.label}_{block.name}"
+            if block.name == "next_duration":
+                values[junction.before.name][name] = np.array([[after.duration]])
+            elif block.name == "next_qdd":
+                first = after.motion(np.array([0.0]))[2][0]
+                values[junction.before.name][name] = first[:, None]
+    if "peak_torque" in nlp.structure.terms:
+        peak = np.max([np.abs(values[s.name]["tau"]).max(axis=1) for s in nlp.stages], axis=0)
+        for stage in nlp.stages:
+            values[stage.name]["peak"] = np.repeat(peak[:, None], stage.knots, axis=1)
+    return nlp.pack(values)
+
+
+# -- options, limits and failure diagnosis ---------------------------------------------------------
 def _solver_options(problem: JumpProblem, warm: bool) -> dict[str, Any]:
     settings = problem.collocation
     if settings.solver == "fatrop":
@@ -207,71 +309,9 @@ def _solver_options(problem: JumpProblem, warm: bool) -> dict[str, Any]:
     return {"print_time": False, "error_on_fail": False, "ipopt": ipopt}
 
 
-def parameter_vector(nlp: CollocationNLP, problem: JumpProblem) -> np.ndarray:
-    """The NLP parameter vector of ``problem``."""
-    settings = problem.collocation
-    links = problem.robot.links
-    actuated = all(link.actuator is not None for link in links)
-    weights = settings.objective_weights
-    phase_values = phase_parameters(problem) if isinstance(nlp, JumpNLP) else {}
-    return nlp.parameters.pack({
-        **phase_values,
-        "tilt": problem.tilt, "takeoff_velocity": problem.takeoff_velocity,
-        "takeoff_velocity_y": problem.takeoff_velocity_y, "friction": problem.friction_coefficient,
-        "zmp_margin": settings.zmp_margin, "torque_rate_limit": settings.torque_rate_limit,
-        "takeoff_momentum": settings.takeoff_momentum,
-        "stall_torque": [link.actuator.stall_torque if actuated else 1.0 for link in links],
-        "no_load_speed": [link.actuator.no_load_speed if actuated else 1.0 for link in links],
-        "weights": [weights[name] for name in nlp.structure.terms],
-    })
-
-
 def _start_posture(plan: HeuristicPlan) -> np.ndarray:
     ankle, hip = plan.start
     return np.array([ankle, -hip, hip])
-
-
-def _final_hip_bounds(problem: JumpProblem) -> tuple[float, float]:
-    if problem.collocation.final_hip_angle == "fixed":
-        return problem.final_hip_angle, problem.final_hip_angle
-    lower, upper = problem.robot.links[2].limits.position
-    return max(lower, 1e-3), min(upper, math.pi / 2 - 1e-3)
-
-
-def variable_bounds(nlp: CollocationNLP, problem: JumpProblem, start: np.ndarray,
-                    crouch: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Bounds of the decision vector: joint limits, the start at rest, the take-off hip angle."""
-    n = nlp.structure.knots
-    links = problem.robot.links
-    q_low = np.array([link.limits.position[0] for link in links])
-    q_high = np.array([link.limits.position[1] for link in links])
-    speed = np.array([link.limits.velocity for link in links])
-    torque = np.array([link.limits.torque for link in links])
-    lower: dict[str, np.ndarray] = {}
-    upper: dict[str, np.ndarray] = {}
-    columns = {name: block.columns for name, block in nlp.variables.blocks.items()}
-    for suffix in ("", "_mid") if nlp.hermite else ("",):
-        count = columns["q" + suffix]
-        lower["q" + suffix] = np.repeat(q_low[:, None], count, axis=1)
-        upper["q" + suffix] = np.repeat(q_high[:, None], count, axis=1)
-        lower["qd" + suffix] = np.repeat(-speed[:, None], count, axis=1)
-        upper["qd" + suffix] = np.repeat(speed[:, None], count, axis=1)
-        lower["tau" + suffix] = np.repeat(-torque[:, None], count, axis=1)
-        upper["tau" + suffix] = np.repeat(torque[:, None], count, axis=1)
-        if nlp.inverse:
-            lower["qdd" + suffix] = np.full((3, count), -math.inf)
-            upper["qdd" + suffix] = np.full((3, count), math.inf)
-    lower["q"][:, 0] = upper["q"][:, 0] = start
-    lower["qd"][:, 0] = upper["qd"][:, 0] = 0.0
-    hip_low, hip_high = _final_hip_bounds(problem)
-    lower["q"][2, n - 1], upper["q"][2, n - 1] = hip_low, hip_high
-    duration = problem.collocation.duration
-    lower["duration"], upper["duration"] = np.array([[duration.min]]), np.array([[duration.max]])
-    if "peak" in nlp.variables:
-        lower["peak"], upper["peak"] = np.zeros((3, 1)), np.full((3, 1), math.inf)
-    if isinstance(nlp, JumpNLP):
-        phase_bounds(nlp, problem, crouch, lower, upper)
-    return nlp.variables.pack(lower, fill=-math.inf), nlp.variables.pack(upper, fill=math.inf)
 
 
 def check_limits(problem: JumpProblem, model: LegModel, start: np.ndarray) -> None:
@@ -309,17 +349,21 @@ def check_limits(problem: JumpProblem, model: LegModel, start: np.ndarray) -> No
                            f"posture itself (ZMP at y = {com_y:.6g} m, sole [{heel:.6g}, 0] m)")
 
 
-def relax(nlp: CollocationNLP, problem: JumpProblem, family: str, params: np.ndarray,
-          lbx: np.ndarray, ubx: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _blocks(nlp: Transcription, *names: str) -> list:
+    """Every stage's variable blocks called one of ``names``."""
+    return [block for name, block in nlp.variables.blocks.items()
+            if name.split(".", 1)[1] in names]
+
+
+def relax(nlp: Transcription, family: str, params: np.ndarray, lbx: np.ndarray,
+          ubx: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Copies of (parameters, bounds) with one limit family relaxed (for failure diagnosis)."""
     params, lbx, ubx = params.copy(), lbx.copy(), ubx.copy()
-    blocks = nlp.variables.blocks
-    suffixes = ("", "_mid") if nlp.hermite else ("",)
 
-    def widen(name: str, factor: float | None) -> None:
-        """Scale the bounds of a block by ``factor`` (None: remove them); fixed entries stay."""
-        for suffix in suffixes:
-            indices = blocks[name + suffix].indices
+    def widen(names: tuple[str, ...], factor: float | None) -> None:
+        """Scale the bounds of blocks by ``factor`` (None: remove them); fixed entries stay."""
+        for block in _blocks(nlp, *names):
+            indices = block.indices
             free = indices[lbx[indices] != ubx[indices]]
             if factor is None:
                 lbx[free], ubx[free] = -math.inf, math.inf
@@ -329,11 +373,11 @@ def relax(nlp: CollocationNLP, problem: JumpProblem, family: str, params: np.nda
 
     layout = nlp.parameters.blocks
     if family == "torque_limit":
-        widen("tau", 10.0)
+        widen(("tau", "tau_end", "tau_mid"), 10.0)
     elif family == "velocity_limit":
-        widen("qd", 10.0)
+        widen(("qd",), 10.0)
     elif family == "position_limit":
-        widen("q", None)
+        widen(("q",), None)
     elif family == "torque_rate_limit":
         params[layout["torque_rate_limit"].indices] *= 100.0
     elif family == "actuator_envelope":
@@ -344,38 +388,37 @@ def relax(nlp: CollocationNLP, problem: JumpProblem, family: str, params: np.nda
     elif family == "zmp_margin":
         params[layout["zmp_margin"].indices] = 0.0
     elif family == "duration":
-        block = blocks["duration"].indices
-        lbx[block], ubx[block] = 1e-3 / blocks["duration"].scale, 10.0 / blocks["duration"].scale
+        for block in _blocks(nlp, "duration", "liftoff_next_duration", "impact_next_duration"):
+            lbx[block.indices], ubx[block.indices] = 1e-3 / block.scale, 10.0 / block.scale
     return params, lbx, ubx
 
 
-def _needed(nlp: CollocationNLP, problem: JumpProblem, family: str, x: np.ndarray) -> str:
+def _needed(nlp: Transcription, problem: JumpProblem, family: str, x: np.ndarray) -> str:
     """What the relaxed solution needs, in the words of the limit it exceeds."""
-    values = nlp.variables.unpack(x)
+    if family not in ("torque_limit", "velocity_limit"):
+        return family
+    values = nlp.unpack(x)
+    name, attribute, unit = (("tau", "torque", "N·m") if family == "torque_limit"
+                             else ("qd", "velocity", "rad/s"))
+    # the joints' rows are the last three of every stage (a flight's first three are the foot's)
+    peaks = np.max([np.abs(values[s.name][name][-3:]).max(axis=1) for s in nlp.stages], axis=0)
     links = problem.robot.links
-    if family in ("torque_limit", "velocity_limit"):
-        name, attribute, unit = (("tau", "torque", "N·m") if family == "torque_limit"
-                                 else ("qd", "velocity", "rad/s"))
-        peaks = np.abs(values[name]).max(axis=1)
-        over = [f"{family} {joint} (the relaxed plan uses {peak:.3g} {unit}, limit "
-                f"{getattr(link.limits, attribute):.3g} {unit})"
-                for joint, peak, link in zip(JOINTS, peaks, links, strict=True)
-                if peak > getattr(link.limits, attribute) * (1 + 1e-6)]
-        return ", ".join(over) or f"{family} (close to every joint's limit)"
-    return family
+    over = [f"{family} {joint} (the relaxed plan uses {peak:.3g} {unit}, limit "
+            f"{getattr(link.limits, attribute):.3g} {unit})"
+            for joint, peak, link in zip(JOINTS, peaks, links, strict=True)
+            if peak > getattr(link.limits, attribute) * (1 + 1e-6)]
+    return ", ".join(over) or f"{family} (close to every joint's limit)"
 
 
-def constraint_violations(nlp: CollocationNLP, x: np.ndarray, params: np.ndarray) -> np.ndarray:
+def constraint_violations(nlp: Transcription, x: np.ndarray, params: np.ndarray) -> np.ndarray:
     """How far each constraint of ``x`` lies outside its bounds, in physical units (0 if inside)."""
-    g = np.asarray(nlp.constraint_function(x, params)).ravel()
-    scaled = np.maximum(np.maximum(nlp.lbg - g, g - nlp.ubg), 0.0)
-    return scaled * nlp.constraint_scales
+    return nlp.violations(x, params)
 
 
-def _max_violation(nlp: CollocationNLP, x: np.ndarray, params: np.ndarray, lbx: np.ndarray,
+def _max_violation(nlp: Transcription, x: np.ndarray, params: np.ndarray, lbx: np.ndarray,
                    ubx: np.ndarray) -> tuple[float, str]:
     """The largest constraint or bound violation of ``x`` and where it is, in words."""
-    violation = constraint_violations(nlp, x, params)
+    violation = nlp.violations(x, params)
     bound = np.maximum(np.maximum(lbx - x, x - ubx), 0.0)
     if violation.size and violation.max() >= bound.max(initial=0.0):
         index = int(np.argmax(violation))
@@ -390,62 +433,9 @@ def _max_violation(nlp: CollocationNLP, x: np.ndarray, params: np.ndarray, lbx: 
     return float(bound[index]), f"bound of {name} at knot {column}"
 
 
-# -- guesses and results --------------------------------------------------------------------------
-def heuristic_guess(nlp: CollocationNLP, plan: HeuristicPlan,
-                    crouch: np.ndarray | None = None) -> np.ndarray:
-    """The heuristic's plan resampled to the knots (and midpoints), as a decision vector."""
-    n = nlp.structure.knots
-    duration = plan.takeoff_time
-    times = {"": np.linspace(0.0, duration, n)}
-    if nlp.hermite:
-        times["_mid"] = (times[""][:-1] + times[""][1:]) / 2
-    values: dict[str, np.ndarray] = {"duration": np.array([[duration]])}
-    for suffix, t in times.items():
-        q, qd, qdd = plan.states(t)
-        tau = plan.model.evaluate(q, qd, qdd, plan.phi)["tau"]
-        values.update({"q" + suffix: q.T, "qd" + suffix: qd.T, "tau" + suffix: tau.T})
-        if nlp.inverse:
-            values["qdd" + suffix] = qdd.T
-    if "peak" in nlp.variables:
-        values["peak"] = np.abs(values["tau"]).max(axis=1, keepdims=True)
-    if isinstance(nlp, JumpNLP):
-        q_to, qd_to, _ = plan.states(np.array([duration]))
-        phase_guess(nlp, plan.model, plan.phi, q_to[0], qd_to[0], crouch, values)
-    return nlp.variables.pack(nlp.complete_guess(values))
-
-
-def staged_guess(nlp: JumpNLP, pushoff_nlp: CollocationNLP, pushoff: PlanResult,
-                 crouch: np.ndarray | None) -> np.ndarray:
-    """A whole-jump guess from an optimized push-off: its solution for the push-off blocks, then
-    its take-off flown freely (zero momentum: the held leg lands flat) and a move into the crouch."""
-    values = pushoff_nlp.variables.unpack(np.asarray(pushoff.solution["x"]))
-    knots = pushoff.details["knots"]
-    q_to, qd_to = np.asarray(knots["q"][-1]), np.asarray(knots["qd"][-1])
-    phase_guess(nlp, pushoff_nlp.model, pushoff.problem.tilt, q_to, qd_to, crouch, values)
-    return nlp.variables.pack(nlp.complete_guess(values))
-
-
-def _resample_result(nlp: CollocationNLP, result: PlanResult) -> np.ndarray:
-    """A decision vector from an earlier result's trajectory (another structure)."""
-    tr = result.trajectory
-    n = nlp.structure.knots
-    duration = float(tr.t[-1])
-    times = {"": np.linspace(0.0, duration, n)}
-    if nlp.hermite:
-        times["_mid"] = (times[""][:-1] + times[""][1:]) / 2
-    values: dict[str, np.ndarray] = {"duration": np.array([[duration]])}
-    for suffix, t in times.items():
-        for name, array in (("q", tr.q), ("qd", tr.qd), ("qdd", tr.qdd), ("tau", tr.tau)):
-            if name == "qdd" and not nlp.inverse:
-                continue
-            values[name + suffix] = np.vstack([np.interp(t, tr.t, array[:, j]) for j in range(3)])
-    if "peak" in nlp.variables:
-        values["peak"] = np.abs(values["tau"]).max(axis=1, keepdims=True)
-    return nlp.variables.pack(nlp.complete_guess(values))
-
-
+# -- results ---------------------------------------------------------------------------------------
 def _solver_statistics(outcome: SolveOutcome, objective_terms: dict[str, float], elapsed: float,
-                       violation: float, warm: bool) -> dict[str, Any]:
+                       violation: float, warm: bool, refinement: dict) -> dict[str, Any]:
     stats = outcome.stats
     evaluations = sum(float(value) for key, value in stats.items()
                       if key.startswith("t_wall_nlp_") or key.startswith("t_wall_callback"))
@@ -453,6 +443,7 @@ def _solver_statistics(outcome: SolveOutcome, objective_terms: dict[str, float],
     return {
         "status": outcome.status, "success": outcome.success,
         "iterations": int(stats.get("iter_count", -1)),
+        "iterations_total": refinement["iterations"],
         "objective": float(sum(objective_terms.values())) if objective_terms else math.nan,
         "objective_terms": objective_terms, "constraint_violation": violation,
         "time_total": total, "time_function_evaluations": evaluations,
@@ -460,61 +451,63 @@ def _solver_statistics(outcome: SolveOutcome, objective_terms: dict[str, float],
     }
 
 
-def build_result(problem: JumpProblem, model: LegModel, nlp: CollocationNLP,
-                 outcome: SolveOutcome, params: np.ndarray, message: str, elapsed: float,
-                 warm: bool) -> PlanResult:
-    """The :class:`PlanResult` of a solve: dense re-evaluation, metrics, solver statistics."""
-    values = nlp.variables.unpack(outcome.x)
-    knots = nlp.knot_accelerations(outcome.x, params)
-    duration = float(values["duration"][0, 0])
-    phi = problem.tilt
-    count = problem.evaluation.sample_count
+def pushoff_trajectory(problem: JumpProblem, model: LegModel, interpolant: StageInterpolant):
+    """The push-off's samples (``evaluation``), probe and threshold crossings, from its
+    interpolant."""
+    phi, count = problem.tilt, problem.evaluation.sample_count
+    duration = interpolant.duration
+    t = np.linspace(0.0, duration, count)
     if problem.evaluation.mode == "paper":
-        t = np.linspace(0.0, duration, count)
-        q = dense_states(nlp, values, knots, t)[0]
+        q = interpolant(t)[0]
         qd = backward_differences(q, t[1] - t[0])
         qdd = backward_differences(qd, t[1] - t[0])
-        probe = None
-    else:
-        t = np.linspace(0.0, duration, count)
-        q, qd, qdd = dense_states(nlp, values, knots, t)
-        t_probe = np.array([duration * PAPER_MARGIN_FRACTION])
-        probe = evaluate_samples(model, phi, t_probe, *dense_states(nlp, values, knots, t_probe))
-    trajectory = evaluate_samples(model, phi, t, q, qd, qdd)
-    crossings = None
-    if problem.evaluation.mode != "paper":
-        def motion(instants):
-            return dense_states(nlp, values, knots, instants)
-        crossings = threshold_crossings(model, phi, motion, trajectory, problem.metrics)
+        return evaluate_samples(model, phi, t, q, qd, qdd), None, None
+    trajectory = stance_samples(model, phi, interpolant, t)
+    probe = stance_samples(model, phi, interpolant, np.array([duration * PAPER_MARGIN_FRACTION]))
+    crossings = threshold_crossings(model, phi, interpolant.motion, trajectory, problem.metrics)
+    return trajectory, probe, crossings
+
+
+def build_result(problem: JumpProblem, model: LegModel, attempt: Attempt, message: str,
+                 elapsed: float, refinement: dict, refined_ok: bool = True) -> PlanResult:
+    """The :class:`PlanResult` of a solve: samples from the interpolants, metrics, statistics."""
+    nlp, outcome = attempt.transcription, attempt.outcome
+    interpolants = nlp.interpolants(outcome.x)
+    pushoff = interpolants["pushoff"]
+    phi = problem.tilt
+    trajectory, probe, crossings = pushoff_trajectory(problem, model, pushoff)
     metrics = summarize(model, phi, trajectory, problem.metrics, probe=probe, crossings=crossings)
     try:
-        landing = paper_landing_estimate(model, phi, q[-1], qd[-1], trajectory.com_velocity[-1])
+        landing = paper_landing_estimate(model, phi, pushoff.q[-1], pushoff.qd[-1],
+                                         trajectory.com_velocity[-1])
     except ProblemError:
         landing = None
     phases = None
-    if isinstance(nlp, JumpNLP):
-        impulse = np.asarray(nlp.phase_function()(outcome.x, params)).ravel()
-        trajectory, phases = assemble(problem, model, nlp, values, impulse, trajectory)
-    terms = np.asarray(nlp.terms_function(outcome.x, params)).ravel()
+    if len(nlp.stages) > 1:
+        trajectory, phases = whole_jump_samples(problem, model, interpolants, trajectory)
+    terms = np.asarray(nlp.terms_function(outcome.x, attempt.params)).ravel()
     weights = problem.collocation.objective_weights
     objective_terms = {name: float(weights[name] * value)
                        for name, value in zip(nlp.structure.terms, terms, strict=True)}
-    violation = float(constraint_violations(nlp, outcome.x, params).max(initial=0.0))
+    violation = float(nlp.violations(outcome.x, attempt.params).max(initial=0.0))
     settings = problem.collocation
+    success = outcome.success and refined_ok
     return PlanResult(
         method="collocation", problem=problem, trajectory=trajectory, metrics=metrics,
-        landing=landing, success=outcome.success,
-        status="ok" if outcome.success else "failed", message=message,
-        solver=_solver_statistics(outcome, objective_terms, elapsed, violation, warm),
-        details={"knots": {"t": np.linspace(0.0, duration, nlp.structure.knots).tolist(),
-                           "q": values["q"].T.tolist(), "qd": values["qd"].T.tolist(),
-                           "qdd": knots["qdd"].T.tolist(), "tau": knots["tau"].T.tolist()},
+        landing=landing, success=success, status="ok" if success else "failed", message=message,
+        solver=_solver_statistics(outcome, objective_terms, elapsed, violation, attempt.warm,
+                                  refinement),
+        details={"knots": {"t": pushoff.t.tolist(), "q": pushoff.q.tolist(),
+                           "qd": pushoff.qd.tolist(), "qdd": pushoff.qdd.tolist(),
+                           "tau": pushoff.tau.tolist()},
+                 "stages": {name: i.to_data() for name, i in interpolants.items()},
                  "structure": {"key": nlp.structure.key(), "knots": settings.knots,
                                "scheme": settings.scheme, "dynamics": settings.dynamics,
                                "solver": settings.solver, "jit": settings.jit},
-                 "objective": weights},
+                 "refinement": refinement, "objective": weights},
         phases=phases,
         solution={"structure": nlp.structure.key(), "success": outcome.success,
+                  "meshes": [list(m) for m in nlp.structure.meshes],
                   "x": outcome.x.tolist(), "lam_g": outcome.lam_g.tolist(),
                   "lam_x": outcome.lam_x.tolist()},
     )

@@ -27,6 +27,8 @@ from .fileio import atomic_path
 from .flight import FlightPath, flight_path
 from .judge import dense_motion, judge
 from .metrics import DENSE_SAMPLES
+from .plane import normal as plane_normal
+from .plane import sole_angle
 from .result import PlanResult
 from .robot import JOINTS, LegModel, leg_model
 from .trajectory import Trajectory
@@ -462,10 +464,10 @@ def whole_jump_figure(plans: Sequence[PlottedPlan]) -> Figure | None:
     for plan in flying:
         tr = plan.result.trajectory
         t, foot = _ms(tr.t), tr.foot
-        normal = np.array([math.cos(plan.phi), -math.sin(plan.phi)])
+        normal = plane_normal(plan.phi)
         heel = foot[:, :2] + plan.model.foot_length * np.column_stack(
             [np.cos(foot[:, 2]), np.sin(foot[:, 2])])
-        attitude.plot(t, np.degrees(foot[:, 2] + plan.phi + math.pi / 2), **plan.line())
+        attitude.plot(t, np.degrees(foot[:, 2] - sole_angle(plan.phi)), **plan.line())
         heights.plot(t, 1e3 * (foot[:, :2] @ normal), **plan.line())
         heights.plot(t, 1e3 * (heel @ normal), color=plan.color, linestyle=":", linewidth=1.0)
         com.plot(t, 1e3 * (tr.com @ normal), **plan.line())

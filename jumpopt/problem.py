@@ -82,6 +82,33 @@ class DurationBounds(StrictModel):
         return self
 
 
+class RefineSettings(StrictModel):
+    """Adaptive mesh refinement of the optimizer (``collocation.refine``; ``false`` turns it off).
+
+    After each solve every path constraint is measured between the knots
+    (``samples_per_interval`` instants inside each interval) and the dynamics residual at the
+    quarter points of each interval; intervals where a check fails by more than its tolerance are
+    split in half and the NLP re-solved from the previous solution, up to ``max_rounds`` times and
+    ``max_knots`` knots per stage. Tolerances: ``distance`` [m] for the ZMP margin and the flight
+    clearance; ``relative`` (a fraction) for torque, speed, position and actuator limits and the
+    friction ratio; ``residual`` (a fraction of M·g for forces, of each joint's torque limit for
+    torques) for the dynamics between the knots.
+    """
+
+    enabled: bool = True
+    max_rounds: Annotated[int, Field(ge=1, le=20)] = 4
+    max_knots: Annotated[int, Field(ge=4, le=2000)] = 400
+    samples_per_interval: Annotated[int, Field(ge=1, le=100)] = 8
+    distance: Annotated[float, Field(gt=0, le=0.01)] = 5e-4
+    relative: Annotated[float, Field(gt=0, le=0.1)] = 1e-3
+    residual: Annotated[float, Field(gt=0, le=0.5)] = 0.01
+
+    @model_validator(mode="before")
+    @classmethod
+    def _switch(cls, value: Any) -> Any:
+        return {"enabled": value} if isinstance(value, bool) else value
+
+
 class CollocationSettings(StrictModel):
     """Settings of the direct-collocation optimizer (``method: collocation``).
 
@@ -94,7 +121,8 @@ class CollocationSettings(StrictModel):
     * ``zmp_margin`` [m]: the ZMP stays this far inside the sole; ``torque_rate_limit`` [N·m/s]:
       |τ̇| bound; ``takeoff_momentum`` [kg·m²/s]: the angular momentum about the CoM at take-off;
     * ``solver``: ``ipopt`` or ``fatrop``; ``jit``: compile the NLP's functions (cached on disk);
-      ``max_iterations``, ``tolerance``, ``ipopt_options`` (passed through), ``verbose``.
+      ``max_iterations``, ``tolerance``, ``ipopt_options`` (passed through), ``verbose``;
+    * ``refine``: adaptive mesh refinement (:class:`RefineSettings`; ``false``: one solve).
     """
 
     knots: Annotated[int, Field(ge=4, le=2000)] = 50
@@ -112,6 +140,7 @@ class CollocationSettings(StrictModel):
     tolerance: Annotated[float, Field(gt=0)] = 1e-8
     ipopt_options: dict[str, str | int | float] = {}
     verbose: bool = False
+    refine: RefineSettings = RefineSettings()
 
     @field_validator("objective")
     @classmethod

@@ -33,6 +33,8 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from .errors import RobotError
+from .plane import normal as plane_normal
+from .plane import normal_tangential, sole_angle
 from .validation import Angle, StrictModel, load_yaml_mapping, validate
 
 #: Joint names of the three actuated joints, in chain order (paper: θ3, θ4, θ5).
@@ -367,9 +369,9 @@ class LegModel:
     def _build_fixed_base(self) -> None:
         q, qd, qdd = ca.SX.sym("q", 3), ca.SX.sym("qd", 3), ca.SX.sym("qdd", 3)
         tau, phi = ca.SX.sym("tau", 3), ca.SX.sym("phi")
-        chain = _chain(self.spec, ca.SX.zeros(2), -phi - math.pi / 2, q)
+        chain = _chain(self.spec, ca.SX.zeros(2), sole_angle(phi), q)
         mech = _mechanics(self.spec, chain, q, qd)
-        foot, still = ca.vertcat(0, 0, -phi - math.pi / 2), ca.SX.zeros(3)
+        foot, still = ca.vertcat(0, 0, sole_angle(phi)), ca.SX.zeros(3)
         dynamics = _newton_euler(self.spec, foot, still, still, q, qd, qdd)
         torque, force, moment = dynamics.tau, dynamics.force, dynamics.moment
         mass_matrix = ca.jacobian(torque, qdd)            # τ is linear in q̈: exactly H(q)
@@ -377,8 +379,7 @@ class LegModel:
         unaccelerated = _newton_euler(self.spec, foot, still, still, q, qd, still)
         bias = unaccelerated.tau - at_rest.tau            # C(q, q̇)·q̇
         gravity_torque = at_rest.tau                      # G(q)
-        normal = force[0] * ca.cos(phi) - force[1] * ca.sin(phi)
-        tangential = force[0] * ca.sin(phi) + force[1] * ca.cos(phi)
+        normal, tangential = normal_tangential(force[0], force[1], phi)
         zmp_y = -moment * ca.cos(phi) / normal
 
         def fn(name, inputs, outputs, in_names, out_names):
@@ -492,7 +493,7 @@ class FloatingBase:
         bias = ca.vertcat(free.force, free.moment, free.tau)
         toe = Q[:2]
         heel = toe + spec.foot.length * ca.vertcat(ca.cos(Q[2]), ca.sin(Q[2]))
-        normal = ca.vertcat(ca.cos(phi), -ca.sin(phi))
+        normal = plane_normal(phi)
         self.inverse_dynamics = ca.Function("floating_inverse_dynamics", [Q, dQ, ddQ],
                                             [generalized], ["Q", "dQ", "ddQ"], ["forces"])
         self.mass_matrix = ca.Function("floating_mass_matrix", [Q], [mass_matrix], ["Q"], ["H"])

@@ -33,6 +33,7 @@ from pydantic import Field
 from . import __version__
 from .fileio import atomic_path, write_json, write_text
 from .metrics import JointValues
+from .plane import normal_tangential
 from .result import PlanResult
 from .validation import StrictModel
 
@@ -277,8 +278,7 @@ def _events(t: np.ndarray, contact: np.ndarray, confirm: int) -> tuple[int | Non
 
 def _plane_components(force: np.ndarray, phi: float) -> tuple[np.ndarray, np.ndarray]:
     """(N, F_t) of S0 forces (n, 2): n = (cos φ, −sin φ), t = (sin φ, cos φ) (docs/model.md)."""
-    normal = force[:, 0] * math.cos(phi) - force[:, 1] * math.sin(phi)
-    tangential = force[:, 0] * math.sin(phi) + force[:, 1] * math.cos(phi)
+    normal, tangential = normal_tangential(force[:, 0], force[:, 1], phi)
     return normal, tangential
 
 

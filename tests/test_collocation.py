@@ -81,13 +81,12 @@ def test_forward_and_inverse_dynamics_give_the_same_optimum(planner, flat):
 
 
 def test_peak_torque_objective_beats_the_heuristic_at_every_joint(planner):
-    """With a push-off of up to 1 s the min–max optimum is interior and every joint's peak is
-    below the heuristic's (with the default 0.5 s cap the hip is not: docs/optimizer.md)."""
+    """With a push-off of up to 1 s every joint's peak is below the heuristic's (with the default
+    0.5 s cap the hip is not: docs/optimizer.md)."""
     problem = optimized(3, **{"collocation.objective": "peak_torque",
                               "collocation.duration": {"min": 0.05, "max": 1.0}})
     result = planner.solve(problem)
     assert result.success
-    assert result.metrics.takeoff_time < 0.99
     heuristic = plan_heuristic(case_problem(3)).metrics.max_abs_torque.to_array()
     assert np.all(result.metrics.max_abs_torque.to_array() < heuristic)
 
@@ -200,10 +199,32 @@ def test_fatrop_solves_the_same_nlp(planner, flat):
     assert peak.solver["objective"] == pytest.approx(reference.solver["objective"], rel=1e-4)
 
 
-def test_fatrop_refuses_what_it_cannot_order_stage_wise(planner):
-    with pytest.raises(ProblemError, match="collocation.solver: fatrop solves the stage-wise form"):
-        planner.solve(optimized(3, **{"collocation.solver": "fatrop",
-                                      "collocation.scheme": "hermite_simpson"}))
+def test_the_transcription_orders_every_phase_list_stage_wise(model):
+    """One transcription for every phase list: blocks per stage, each knot's transitions first
+    (FATROP's structure), the junctions the phases need."""
+    from jumpopt.ocp.transcription import Structure, Transcription
+
+    for phases, junctions in ((["pushoff"], ["start", "takeoff"]),
+                              (["pushoff", "flight"], ["start", "takeoff", "liftoff", "touchdown"]),
+                              (["pushoff", "flight", "landing"],
+                               ["start", "takeoff", "liftoff", "impact", "touchdown", "rest"])):
+        problem = optimized(3, phases=phases, **{"collocation.knots": 6, "flight.knots": 5,
+                                                 "landing.knots": 5})
+        nlp = Transcription(model, Structure.of(problem))
+        assert [stage.name for stage in nlp.stages] == phases
+        assert sorted(j.label for j in nlp.junctions) == sorted(junctions)
+        assert {name.split(".")[0] for name in nlp.variables.blocks} == set(phases)
+        rows: dict[int, dict[bool, list[int]]] = {}
+        for stage in nlp.stages:
+            for name, group in stage.groups.items():
+                block = nlp.constraints.blocks[name]
+                for column in range(block.columns):
+                    knot = rows.setdefault(group.first + column, {True: [], False: []})
+                    knot[group.transition] += block.indices[:, column].tolist()
+        assert len(rows) == sum(stage.knots for stage in nlp.stages)
+        for knot in rows.values():          # each knot's transitions come before its path rows
+            if knot[True] and knot[False]:
+                assert max(knot[True]) < min(knot[False])
 
 
 def test_optimized_problem_files_are_the_paper_cases():

@@ -56,20 +56,45 @@ def test_the_flight_is_ballistic_and_conserves_momentum(whole_jump):
     assert np.abs(tr.momentum - whole_jump.metrics.momentum_takeoff).max() < 1e-4
 
 
-@pytest.mark.parametrize("case", [1, 5])
-def test_flight_energy_changes_by_the_joints_work(planner, case):
-    """At the knots (where the solution's base velocities are): ΔE = ∫τ·q̇ dt to the trapezoid's
-    accuracy. (With a landing phase the foot is whipped flat in the last interval and the
-    mismatch grows to ~1e-3 J at 30 knots: docs/full_jump.md.)"""
-    result = planner.solve(jump(case, FLIGHT))
-    model = leg_model(result.problem.robot)
-    values = planner.nlp(result.problem).variables.unpack(np.asarray(result.solution["x"]))
-    Q, dQ, tau = values["flight_Q"], values["flight_dQ"], values["flight_tau"]
-    knots = np.linspace(0.0, values["flight_duration"][0, 0], Q.shape[1])
-    energy = [sum(float(e) for e in model.floating.energy(Q[:, k], dQ[:, k])) for k in (0, -1)]
-    power = np.sum(tau * dQ[3:], axis=0)
-    work = float(np.sum((power[1:] + power[:-1]) / 2 * np.diff(knots)))
-    assert energy[1] - energy[0] == pytest.approx(work, abs=2e-4)
+def test_the_written_flight_is_the_plan(whole_jump):
+    """The written samples are one consistent motion: the flight's energy changes by the joints'
+    work computed from the written samples (to 1 % of ½·M·v_to²), and integrating the written
+    torques from the written take-off state lands where the written flight lands."""
+    model = leg_model(whole_jump.problem.robot)
+    flight = whole_jump.trajectory.select("flight")
+    Q = np.column_stack([flight.foot, flight.q])
+    floating = model.floating
+    energy = np.array([sum(float(e) for e in floating.energy(Q[k], dQ)) for k, dQ in
+                        enumerate(_flight_rates(model, flight))])
+    power = np.sum(flight.tau * flight.qd, axis=1)
+    work = np.concatenate([[0.0], np.cumsum((power[1:] + power[:-1]) / 2 * np.diff(flight.t))])
+    scale = 0.5 * model.total_mass * whole_jump.problem.takeoff_velocity**2
+    assert np.abs(energy - energy[0] - work).max() < 0.01 * scale
+    # open loop: RK4 on the free dynamics with the written torques (linear between samples)
+    rates = _flight_rates(model, flight)
+    state, t = np.concatenate([Q[0], rates[0]]), flight.t - flight.t[0]
+
+    def derivative(time, x):
+        tau = np.array([np.interp(time, t, flight.tau[:, j]) for j in range(3)])
+        return np.concatenate([x[6:], np.asarray(floating.forward_dynamics(x[:6], x[6:], tau))
+                               .ravel()])
+
+    for k in range(len(t) - 1):
+        h = t[k + 1] - t[k]
+        k1 = derivative(t[k], state)
+        k2 = derivative(t[k] + h / 2, state + h / 2 * k1)
+        k3 = derivative(t[k] + h / 2, state + h / 2 * k2)
+        k4 = derivative(t[k + 1], state + h * k3)
+        state = state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    assert abs(state[2] - Q[-1, 2]) < math.radians(0.2)          # the sole's attitude
+    assert np.abs(state[:2] - Q[-1, :2]).max() < 1e-3             # the toe [m]
+
+
+def _flight_rates(model, flight) -> np.ndarray:
+    """dQ (n, 6) of written flight samples: the foot's rates from the CoM velocity and momentum
+    are not written, so they are recovered by differentiating the written foot pose."""
+    foot_rates = np.gradient(flight.foot, flight.t, axis=0, edge_order=2)
+    return np.column_stack([foot_rates, flight.qd])
 
 
 def test_the_landing_ends_at_rest_within_the_limits(whole_jump):
