@@ -170,7 +170,8 @@ class FlightSettings(StrictModel):
       angle of it, heel up (with a landing phase the touchdown is exactly flat);
     * ``cog_margin`` [m]: the CoG's projection lies this far inside the landed foot (horizontal);
     * ``clearance`` [m]: toe and heel stay this high above the plane between lift-off and
-      touchdown;
+      touchdown, the requirement ramping up from 0 over the first fifth of the flight (and down
+      over the last): the foot leaves the plane promptly instead of grazing it;
     * ``landing_height`` [m]: the landing plane's offset along its normal from the take-off plane
       (0: the same plane; > 0: a step up).
     """
@@ -179,7 +180,7 @@ class FlightSettings(StrictModel):
     duration: DurationBounds = DurationBounds(min=0.02, max=0.5)
     attitude_tolerance: Annotated[Angle, Field(ge=0, le=0.5)] = math.radians(0.5)
     cog_margin: Annotated[float, Field(ge=0)] = 0.01
-    clearance: Annotated[float, Field(ge=0)] = 0.0
+    clearance: Annotated[float, Field(ge=0, le=0.1)] = 0.0
     landing_height: float = 0.0
 
 

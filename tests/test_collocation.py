@@ -238,3 +238,77 @@ def test_optimized_problem_files_are_the_paper_cases():
         for field in ("tilt", "takeoff_velocity", "initial_hip_angle", "final_hip_angle", "com_y",
                       "adjust_com_y", "robot"):
             assert getattr(problem, field) == getattr(paper, field), (case, field)
+
+
+# -- mesh refinement -------------------------------------------------------------------------------
+MOTORS_2NM = {f"robot.links[{k}].limits.torque": 2.0 for k in range(3)}
+
+
+def test_refinement_splits_where_the_dynamics_fail_between_the_knots(planner):
+    """A peak-torque push-off at −7° with 2 N·m motors: on the uniform mesh the written torques
+    miss the motion's dynamics by up to 1.7 % of the limit between the knots; one split fixes it,
+    and on the refined mesh every check holds between the knots."""
+    problem = optimized(3, tilt="-7 deg", **{"collocation.objective": "peak_torque"},
+                        **MOTORS_2NM)
+    result = planner.solve(problem)
+    assert result.success, result.message
+    refinement = result.details["refinement"]
+    first, last = refinement["rounds"][0], refinement["rounds"][-1]
+    assert not first["ok"] and first["split"]["pushoff"] >= 1
+    assert first["checks"]["pushoff.dynamics.ankle"]["worst_excess"] > 0.01
+    assert last["ok"] and refinement["converged"]
+    assert refinement["knots"]["pushoff"] > problem.collocation.knots
+    for check in last["checks"].values():
+        assert check["worst_excess"] <= check["tolerance"]
+    # the result's own knots are the refined mesh, not uniform
+    steps = np.diff(result.details["stages"]["pushoff"]["t"])
+    assert steps.max() > 1.5 * steps.min()
+    single = planner.solve(with_overrides(problem, {"collocation.refine": False}))
+    assert single.details["knots"]["t"] != result.details["knots"]["t"]
+    assert single.details["refinement"]["rounds"] == []
+
+
+def test_a_tolerance_the_cap_cannot_reach_is_a_failed_result(planner):
+    problem = optimized(3, tilt="-7 deg", **{"collocation.objective": "peak_torque",
+                                             "collocation.refine": {"max_rounds": 1,
+                                                                    "residual": 1e-6}},
+                        **MOTORS_2NM)
+    result = planner.solve(problem)
+    assert not result.success and result.status == "failed"
+    assert "mesh refinement stopped after 1 rounds (collocation.refine.max_rounds)" in result.message
+    assert "pushoff.dynamics." in result.message
+    assert not result.details["refinement"]["converged"]
+
+
+def test_the_knot_cap_is_reported(planner):
+    problem = optimized(3, tilt="-7 deg", **{"collocation.objective": "peak_torque",
+                                             "collocation.refine": {"max_knots": 50}},
+                        **MOTORS_2NM)
+    result = planner.solve(problem)
+    assert not result.success
+    assert "mesh refinement stopped at the knot cap 50 (collocation.refine.max_knots)" in \
+        result.message
+
+
+@pytest.mark.parametrize("settings, message", [
+    ({"max_rounds": 0}, r"collocation\.refine\.max_rounds"),
+    ({"max_knots": 3}, r"collocation\.refine\.max_knots"),
+    ({"distance": -1.0}, r"collocation\.refine\.distance"),
+    ({"sharpness": 1}, r"collocation\.refine\.sharpness"),
+])
+def test_bad_refinement_settings_are_refused(settings, message):
+    with pytest.raises(ProblemError, match=message):
+        optimized(3, **{"collocation.refine": settings})
+
+
+def test_trapezoidal_and_hermite_simpson_agree_after_refinement(planner):
+    """Both refined to the same tolerances: the min–max objective within 1 %, the peaks within
+    4 % (measured: ankle 3.1 %, knee 1.1 %, hip 0.2 %; the ankle's peak is flat in the min–max)."""
+    problem = optimized(3, tilt="-7 deg", **{"collocation.objective": "peak_torque"},
+                        **MOTORS_2NM)
+    trapezoid = planner.solve(problem)
+    hermite = planner.solve(with_overrides(problem, {"collocation.scheme": "hermite_simpson"}))
+    assert trapezoid.success and hermite.success, hermite.message
+    ratio = hermite.metrics.max_abs_torque.to_array() / trapezoid.metrics.max_abs_torque.to_array()
+    assert np.abs(ratio - 1).max() < 0.04
+    assert hermite.solver["objective"] == pytest.approx(trapezoid.solver["objective"], rel=0.01)

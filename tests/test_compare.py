@@ -118,7 +118,7 @@ def test_the_optimizer_is_judged_between_its_knots(with_optimizer, model, tmp_pa
     judged = result.metrics.max_abs_torque.to_array()
     assert all(judged >= knot_peak - 1e-6)
     assert judged[0] > 1.01 * knot_peak[0]
-    assert result.details["judged"]["motion"] == "collocation knots (trapezoidal interpolant)"
+    assert result.details["judged"]["motion"] == "collocation interpolant"
     saved = PlanResult.read(result.write(tmp_path / "optimized_peak"))
     assert judge(saved, SAMPLES).metrics == result.metrics
 

@@ -244,6 +244,9 @@ def test_spawned_workers_import_this_jumpopt():
 def test_five_points_equal_five_separate_solve_commands(tmp_path, capsys):
     data = sweep_data([{"field": "tilt", "values": {"start": "-pi/18", "stop": "pi/18", "num": 5}}],
                       variants=["heuristic_adjusted", "optimized"])
+    # one mesh for the sweep and the separate solves (refinement would split a warm-started
+    # point's mesh along another path: a plan as valid, on other knots)
+    data["base"]["collocation"] = {"refine": False}
     code = main(["sweep", str(write_sweep(tmp_path, data)), "--out", str(tmp_path / "sweep"),
                  "--workers", "2", "--quiet"])
     assert code == 0
