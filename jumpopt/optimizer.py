@@ -16,17 +16,16 @@ from __future__ import annotations
 
 import math
 import time
-import warnings
 from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
+from . import solvercache
 from .errors import ProblemError
 from .flight import paper_landing_estimate
 from .heuristic import HeuristicPlan, backward_differences
-from .jit import CompilerUnavailable, compiled_solver
 from .metrics import PAPER_MARGIN_FRACTION, evaluate_samples, summarize, threshold_crossings
 from .ocp.guess import StageMotion, heuristic_pushoff, whole_jump
 from .ocp.junctions import crouch_posture
@@ -112,19 +111,10 @@ class CollocationPlanner:
         options = _solver_options(problem, warm)
         key = (nlp.structure, repr(sorted(options.items())))
         if key not in self._solvers:
-            extra = {}
-            if settings.solver == "fatrop":
-                extra = {"structure_detection": "auto", "equality": nlp.equality}
-            solver = None
-            if settings.jit:
-                try:
-                    solver = compiled_solver(nlp, settings.solver, {**options, **extra})
-                except CompilerUnavailable as exc:
-                    warnings.warn(f"{exc}; using interpreted evaluation", stacklevel=2)
-            if solver is None:
-                solver = ca.nlpsol("collocation", settings.solver, nlp.nlp(),
-                                   {**options, **extra, "expand": True})
-            self._solvers[key] = solver
+            extra = ({"structure_detection": "auto", "equality": nlp.equality}
+                     if settings.solver == "fatrop" else None)
+            self._solvers[key] = solvercache.solver(nlp.structure.key(), nlp.nlp(), settings.solver,
+                                                    options, extra, jit=settings.jit)
         return self._solvers[key]
 
     # -- solving -------------------------------------------------------------------------------

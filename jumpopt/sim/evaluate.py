@@ -1,17 +1,4 @@
-"""What a simulation measured, the checks it passed, and the files it writes.
-
-A :class:`SimulationReport` is plain data (numbers, strings, NumPy arrays and the
-:class:`~jumpopt.result.PlanResult` it judged; no MuJoCo object). ``report.write(folder)`` writes
-
-* ``simulation.json``: the verdict, one entry per check (value, tolerance, unit, pass), the
-  measures of :class:`SimulationMeasures`, the settings, the plan's identity and the versions;
-* ``simulation_trace.csv``: the simulated trajectory at ``record_interval``, and at every step
-  around take-off (:data:`TRACE_COLUMNS`);
-* ``simulation.png``: planned against simulated CoM height, joint angles, ground reaction and
-  centre of pressure (:func:`jumpopt.simfigure.simulation_figure`),
-
-each atomically. Frames and signs are jumpopt's (MODEL.md): x up, y horizontal, the foot's pitch
-about +z relative to its rest on the plane, positive when the heel rises above the toe.
+"""From a raw run to its report: the events, the measures and the checks of a simulation.
 
 Events. Take-off is the first instant after t = 0 that starts a contact-free interval of at least
 ``flight_confirmation``; touchdown is the next instant with contact. "During push-off" means from
@@ -20,245 +7,17 @@ the foot's placement (slip) or from t = 0 (tip, tracking) up to the simulated ta
 
 from __future__ import annotations
 
-import csv
-import io
 import math
-from dataclasses import asdict, dataclass, field
-from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any
 
 import numpy as np
-from pydantic import Field
 
-from . import __version__
-from .fileio import atomic_path, write_json, write_text
-from .metrics import JointValues
-from .plane import normal_tangential
-from .result import PlanResult
-from .validation import StrictModel
-
-if TYPE_CHECKING:
-    from .sim import RawRun, SimulationSettings
-
-SIMULATION_FILE = "simulation.json"
-TRACE_FILE = "simulation_trace.csv"
-FIGURE_FILE = "simulation.png"
-PositiveFloat = Annotated[float, Field(gt=0)]
-#: Columns of ``simulation_trace.csv`` (foot_* = slide along the plane, lift along its normal, pitch).
-TRACE_COLUMNS = ("t", "q_ankle", "q_knee", "q_hip", "q_ref_ankle", "q_ref_knee", "q_ref_hip",
-                 "tau_ankle", "tau_knee", "tau_hip", "com_x", "com_y", "com_vx", "com_vy",
-                 "grf_normal", "grf_tangential", "cop_y", "foot_slide", "foot_lift", "foot_pitch",
-                 "contact")
-
-
-class SimulationTolerances(StrictModel):
-    """Tolerances of the simulation's checks (fractions are of the planned value).
-
-    * ``takeoff_time``: |t_sim − t_plan| ≤ this fraction of t_plan;
-    * ``takeoff_velocity``: |v_sim − v_plan| (the CoM velocity vector) ≤ this fraction of |v_plan|;
-    * ``slip`` [m]: the sole's largest displacement along the plane before take-off;
-    * ``tip`` [m]: the largest gap that opens between the heel or the toe and the plane from t = 0
-      to take-off (the foot rolling about its other end);
-    * ``tracking`` [rad]: the largest |q − q_ref| of any joint over the planned push-off;
-    * ``apex``: |apex_sim − apex_plan| ≤ this fraction of the planned rise v_to²/(2g);
-    * ``touchdown_attitude`` [rad]: |foot pitch at touchdown − the expected pitch| (0 with the
-      eq. 39 correction, the predicted rotation β when the posture is held).
-    """
-
-    takeoff_time: PositiveFloat = 0.05
-    takeoff_velocity: PositiveFloat = 0.05
-    slip: PositiveFloat = 1e-3
-    tip: PositiveFloat = 1e-3
-    tracking: PositiveFloat = 0.05
-    apex: PositiveFloat = 0.10
-    touchdown_attitude: PositiveFloat = 0.05
-
-
-@dataclass(frozen=True)
-class Check:
-    """One check: ``value`` against ``tolerance`` (both in ``unit``; ``value`` None = not reached)."""
-
-    name: str
-    passed: bool
-    value: float | None
-    tolerance: float
-    unit: str
-    description: str
-
-
-@dataclass(frozen=True)
-class SimulationMeasures:
-    """What the simulation measured, beside the plan's value where the plan has one. SI units.
-
-    Take-off: ``takeoff_time`` [s] (None if the leg never left the ground), ``takeoff_velocity``
-    {x, y} [m/s] of the CoM, ``momentum_takeoff`` L about the CoM [kg·m²/s]. Flight:
-    ``apex_height`` [m] the highest CoM height; ``flight_rotation`` [rad] ∫L/I' dt from take-off
-    to touchdown (the rotation of the body with its inertia locked, the paper's β of eq. 28);
-    ``trunk_rotation`` [rad] the trunk's own rotation. Touchdown: ``touchdown_time`` [s],
-    ``touchdown_pitch`` [rad] (foot relative to the plane, heel up positive) and the
-    ``touchdown_pitch_expected``, ``touchdown_first_contact`` ("toe", "heel" or "flat"),
-    ``touchdown_ankle_y`` [m] against the paper's estimate (eq. 37). Foot during push-off:
-    ``slip_max`` [m] and ``slip_speed_max`` [m/s] along the plane since placement,
-    ``heel_lift_max`` / ``toe_lift_max`` [m] the largest gap between heel / toe and the plane from
-    t = 0 to take-off, ``foot_rotation_max`` [rad] the foot's largest rotation since t = 0,
-    ``settle_sink`` [m] and ``settle_pitch`` [rad] of the settled contact at t = 0,
-    ``heel_unload_time`` [s] the first instant the rear half of the sole carries no load before
-    take-off (None if never; compare the plan's ``zmp_exit_time_plan``, when its ZMP reaches the
-    toe), ``normal_at_heel_unload`` N/(M·g) then. Control, over the planned push-off (t = 0 to the
-    earlier of planned and simulated take-off): ``tracking_error_max`` per joint [rad],
-    ``max_abs_torque`` per joint [N·m], ``torque_saturation_fraction`` of the steps with a torque at
-    its limit; ground: ``friction_ratio_max`` max |F_t|/N over the steps with N ≥ 10 % M·g.
-    ``normal_after_plan_max``: the largest N/(M·g) between the planned and the simulated take-off
-    (the foot still on the ground after the plan has ended; None if it left before).
-    """
-
-    takeoff_time_plan: float
-    takeoff_time: float | None
-    takeoff_velocity_plan: dict[str, float]
-    takeoff_velocity: dict[str, float] | None
-    momentum_takeoff_plan: float
-    momentum_takeoff: float | None
-    apex_height_plan: float
-    apex_height: float | None
-    flight_rotation_plan: float | None
-    flight_rotation: float | None
-    trunk_rotation: float | None
-    touchdown_time_plan: float | None
-    touchdown_time: float | None
-    touchdown_pitch_expected: float
-    touchdown_pitch: float | None
-    touchdown_first_contact: str | None
-    touchdown_ankle_y_plan: float | None
-    touchdown_ankle_y: float | None
-    slip_max: float
-    slip_speed_max: float
-    heel_lift_max: float
-    toe_lift_max: float
-    foot_rotation_max: float
-    settle_sink: float
-    settle_pitch: float
-    heel_unload_time: float | None
-    normal_at_heel_unload: float | None
-    zmp_exit_time_plan: float
-    tracking_error_max: JointValues
-    max_abs_torque: JointValues
-    torque_saturation_fraction: float
-    friction_ratio_max: float
-    friction_ratio_max_plan: float
-    normal_after_plan_max: float | None
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-
-@dataclass(frozen=True)
-class SimulationTrace:
-    """The simulated trajectory at ``record_interval`` (at every step from 6 ms before to 3 ms
-    after take-off): ``t`` (n,) [s], ``q``, ``q_ref``, ``tau``
-    (n, 3), ``com``, ``com_velocity`` (n, 2) in S0, ``grf_normal``, ``grf_tangential`` [N] on the
-    tilted plane (as the plan's), ``cop_y`` [m] (NaN in the air), ``foot`` (n, 3) = slide along the
-    plane [m], lift along its normal [m], pitch [rad], ``contact`` (n,) bool."""
-
-    t: np.ndarray
-    q: np.ndarray
-    q_ref: np.ndarray
-    tau: np.ndarray
-    com: np.ndarray
-    com_velocity: np.ndarray
-    grf_normal: np.ndarray
-    grf_tangential: np.ndarray
-    cop_y: np.ndarray
-    foot: np.ndarray
-    contact: np.ndarray
-
-    def to_csv(self) -> str:
-        """CSV text with :data:`TRACE_COLUMNS`, 10 significant digits (NaN written as ``nan``)."""
-        columns = np.column_stack([self.t, self.q, self.q_ref, self.tau, self.com,
-                                   self.com_velocity, self.grf_normal, self.grf_tangential,
-                                   self.cop_y, self.foot, self.contact.astype(float)])
-        buffer = io.StringIO()
-        writer = csv.writer(buffer, lineterminator="\n")
-        writer.writerow(TRACE_COLUMNS)
-        for row in columns:
-            writer.writerow([format(float(v), ".10g") for v in row])
-        return buffer.getvalue()
-
-
-@dataclass(frozen=True)
-class SimulationReport:
-    """The judged simulation of one plan: checks, measures, the trace and the plan itself."""
-
-    plan: PlanResult
-    checks: tuple[Check, ...]
-    measures: SimulationMeasures
-    trace: SimulationTrace
-    settings: dict[str, Any]
-    friction: float
-    stopped_by: str
-    mujoco_version: str
-    version: str = __version__
-    notes: tuple[str, ...] = field(default_factory=tuple)
-
-    @property
-    def passed(self) -> bool:
-        """True when every check passed."""
-        return all(check.passed for check in self.checks)
-
-    def check(self, name: str) -> Check:
-        """The check called ``name``."""
-        for item in self.checks:
-            if item.name == name:
-                return item
-        raise KeyError(f"no check named {name!r}; checks are {[c.name for c in self.checks]}")
-
-    def to_dict(self) -> dict[str, Any]:
-        """The content of ``simulation.json``."""
-        problem = self.plan.problem
-        return {
-            "passed": self.passed,
-            "checks": [asdict(check) for check in self.checks],
-            "measures": self.measures.to_dict(),
-            "notes": list(self.notes),
-            "plan": {"method": self.plan.method, "name": problem.name, "success": self.plan.success,
-                     "problem_hash": problem.digest(),
-                     "robot_fingerprint": problem.robot.fingerprint(), "tilt": problem.tilt},
-            "friction": self.friction,
-            "stopped_by": self.stopped_by,
-            "settings": self.settings,
-            "jumpopt_version": self.version,
-            "mujoco_version": self.mujoco_version,
-        }
-
-    def flat_row(self) -> dict[str, Any]:
-        """Verdicts and measures as one flat mapping (``check.takeoff_time``, ``takeoff_time``,
-        ``tracking_error_max.ankle``, …): one row of a comparison or sweep table."""
-        row: dict[str, Any] = {"sim.passed": self.passed}
-        for check in self.checks:
-            row[f"sim.check.{check.name}"] = check.passed
-        for name, value in self.measures.to_dict().items():
-            if isinstance(value, dict):
-                row.update({f"sim.{name}.{key}": item for key, item in value.items()})
-            else:
-                row[f"sim.{name}"] = value
-        return row
-
-    def figure(self):
-        """The overlay figure (a matplotlib Figure; see :mod:`jumpopt.simfigure`)."""
-        from .simfigure import simulation_figure
-
-        return simulation_figure(self)
-
-    def write(self, folder: str | Path, figure: bool = True) -> Path:
-        """Write ``simulation.json``, ``simulation_trace.csv`` and (``figure``) ``simulation.png``."""
-        folder = Path(folder)
-        folder.mkdir(parents=True, exist_ok=True)
-        write_text(folder / TRACE_FILE, self.trace.to_csv())
-        if figure:
-            image = self.figure()          # a bare Figure: no pyplot state to close
-            with atomic_path(folder / FIGURE_FILE, suffix=".png") as temporary:
-                image.savefig(temporary, dpi=100)
-        write_json(folder / SIMULATION_FILE, self.to_dict())
-        return folder
+from ..metrics import JointValues
+from ..plane import normal_tangential
+from ..result import PlanResult
+from .measures import Check, SimulationMeasures, SimulationTrace
+from .report import SimulationReport
+from .run import RawRun
+from .settings import SimulationSettings
 
 
 # --------------------------------------------------------------------------------------------
@@ -278,8 +37,7 @@ def _events(t: np.ndarray, contact: np.ndarray, confirm: int) -> tuple[int | Non
 
 def _plane_components(force: np.ndarray, phi: float) -> tuple[np.ndarray, np.ndarray]:
     """(N, F_t) of S0 forces (n, 2): n = (cos φ, −sin φ), t = (sin φ, cos φ) (docs/model.md)."""
-    normal, tangential = normal_tangential(force[:, 0], force[:, 1], phi)
-    return normal, tangential
+    return normal_tangential(force[:, 0], force[:, 1], phi)
 
 
 def _foot_motion(root: np.ndarray, foot_length: float, start: int, stop: int,

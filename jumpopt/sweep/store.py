@@ -8,7 +8,7 @@ Layout of ``DIR``::
         solution.json                   and the optimizer's NLP solution (warm starts its neighbours)
         point.json                      the sweep's record: outcome, reason, warm start, time, row
     sweep.csv                           one row per point and variant (see SweepResult.rows)
-    figures/*.png, report.md            written by jumpopt.sweep_report
+    figures/*.png, report.md            written by jumpopt.sweep.report
 
 ``point.json`` is written last and atomically, so a point is done exactly when it exists. On a
 restart :meth:`SweepStore.open` checks that ``DIR`` holds the same sweep (same digest), removes the
@@ -28,24 +28,25 @@ from typing import Any
 
 import numpy as np
 
-from . import __version__
-from .errors import ProblemError, ResultError
-from .fileio import rows_csv, write_json, write_text
-from .result import SOLUTION_FILE, SUMMARY_FILE, TRAJECTORY_FILE, PlanResult
-from .simreport import SIMULATION_FILE
-from .sweep import Sweep
+from .. import __version__
+from ..errors import ProblemError, ResultError
+from ..fileio import rows_csv, write_json, write_text
+from ..result import SOLUTION_FILE, SUMMARY_FILE, TRAJECTORY_FILE, PlanResult
+from ..sim import SIMULATION_FILE
+from .spec import Sweep
 
 MANIFEST_FILE = "sweep.json"
 RECORD_FILE = "point.json"
 TABLE_FILE = "sweep.csv"
-#: Outcomes of a point. ``ok``: planned within the robot's joint limits; ``over_limits``: planned,
-#: but the plan exceeds a torque, speed or position limit (the heuristic does not enforce them);
+#: Outcomes of a point. ``ok``: planned, and the plan's verdict holds (every check of
+#: :mod:`jumpopt.verdict`: joint limits, actuator envelope, friction, ZMP, N ≥ 0, flight and
+#: touchdown); ``violates``: planned, but the plan violates a check (the reason lists them);
 #: ``failed``: the planner returned ``success=False`` (infeasible, solver failure); ``error``: the
 #: planner rejected the problem (a ProblemError, e.g. an unreachable posture); ``crash``: anything
 #: else went wrong in the worker (recorded with its traceback, retried on a restart).
-OUTCOMES = ("ok", "over_limits", "failed", "error", "crash")
+OUTCOMES = ("ok", "violates", "failed", "error", "crash")
 #: Outcomes whose result may seed a neighbour's solve (warm start).
-USABLE = ("ok", "over_limits")
+USABLE = ("ok", "violates")
 
 
 @dataclass(frozen=True)
@@ -73,7 +74,7 @@ class PointRecord:
 
     @property
     def feasible(self) -> bool:
-        """Planned successfully and within every joint limit of the robot."""
+        """Planned successfully, and the plan's verdict holds (:mod:`jumpopt.verdict`)."""
         return self.outcome == "ok"
 
     def table_row(self) -> dict[str, Any]:
