@@ -54,8 +54,10 @@ def solve_tiny(solver: ca.Function) -> tuple[float, int]:
 
 
 def problem(knots: int = 20):
+    """A small push-off on one mesh (refinement would add a second structure)."""
     return with_overrides(case_problem(3, "exact"),
-                          {"method": "collocation", "collocation.knots": knots})
+                          {"method": "collocation", "collocation.knots": knots,
+                           "collocation.refine": False})
 
 
 def entry(folder):
@@ -82,7 +84,8 @@ def test_cold_and_warm_solvers_share_one_set_of_derivatives(cache, builds):
     warm = planner.solve(with_overrides(problem(), {"tilt": "1 deg"}), warm_start=cold)
     assert warm.success and warm.solver["warm_start"]
     assert len(builds) == 1
-    functions = {hash(planner._solver(problem(), start).get_function("nlp_hess_l"))
+    functions = {hash(planner._solver(problem(), planner.nlp(problem()), start)
+                      .get_function("nlp_hess_l"))
                  for start in (False, True)}
     assert len(functions) == 1
 

@@ -275,8 +275,10 @@ def test_five_points_equal_five_separate_solve_commands(tmp_path, capsys):
             else:      # warm-started from a neighbour: the same optimum, to the solver's accuracy
                 assert swept.solver["objective"] == pytest.approx(solo.solver["objective"],
                                                                   rel=1e-6)
+                # the objective is flat near the optimum: 1e-6 in ∫τ² leaves the ankle's peak
+                # free to 0.11 % between a warm and a cold solve (measured at −π/36)
                 assert swept.metrics.peak_torque.to_array() == pytest.approx(
-                    solo.metrics.peak_torque.to_array(), rel=1e-3)
+                    solo.metrics.peak_torque.to_array(), rel=2e-3)
                 assert swept.metrics.takeoff_time == pytest.approx(solo.metrics.takeoff_time,
                                                                    rel=1e-4)
     capsys.readouterr()
