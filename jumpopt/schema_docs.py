@@ -63,6 +63,18 @@ FIELD_DOCS: dict[str, dict[str, tuple[str, str]]] = {
         "collocation.tolerance": ("", "solver tolerance"),
         "collocation.ipopt_options": ("", "options passed through to IPOPT"),
         "collocation.verbose": ("", "print the solver's output"),
+        "collocation.refine": ("", "adaptive mesh refinement until every check holds between the "
+                                   "knots (false: one solve on the uniform mesh)"),
+        "collocation.refine.enabled": ("", "refine (true) or solve once (false)"),
+        "collocation.refine.max_rounds": ("", "most re-solves on refined meshes"),
+        "collocation.refine.max_knots": ("", "most knots of any stage"),
+        "collocation.refine.samples_per_interval": ("", "instants checked inside each interval"),
+        "collocation.refine.distance": ("m", "tolerance of the ZMP margin and the flight clearance"),
+        "collocation.refine.relative": ("1", "tolerance of torque, speed, position and actuator "
+                                             "limits and of the friction ratio, as a fraction"),
+        "collocation.refine.residual": ("1", "tolerance of the dynamics residual between knots: a "
+                                             "fraction of M·g (forces), of the torque limit "
+                                             "(torques)"),
         "phases": ("", "[pushoff], [pushoff, flight] or [pushoff, flight, landing]"),
         "flight": ("", "the optimizer's flight phase"),
         "flight.knots": ("", "collocation knots of the flight"),
