@@ -19,6 +19,8 @@ _BINARY = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
            ast.Div: operator.truediv}
 _UNARY = {ast.USub: operator.neg, ast.UAdd: operator.pos}
 _NAMES = {"pi": math.pi}
+#: The longest angle string accepted (``"-2*pi/3 + 0.125 deg"`` is 19 characters).
+MAX_ANGLE_LENGTH = 100
 
 
 def _eval_node(node: ast.AST, text: str) -> float:
@@ -50,6 +52,9 @@ def parse_angle(value: object) -> float:
     if isinstance(value, int | float):
         result = float(value)
     elif isinstance(value, str):
+        if len(value) > MAX_ANGLE_LENGTH:
+            raise ValueError(f"angle {value[:20]!r}… is {len(value)} characters long; an angle "
+                             f"string may have at most {MAX_ANGLE_LENGTH}")
         match = _UNIT_RE.match(value.strip())
         expr, unit = match.group("expr"), match.group("unit") or "rad"
         if not expr:

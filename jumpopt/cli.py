@@ -1,7 +1,9 @@
 """The ``jumpopt`` command: a thin layer over the Python API.
 
 Exit codes: 0 success; 1 the planner ran but failed (e.g. the solver did not converge);
-2 bad input (a malformed or impossible problem, a missing file), with one message naming the cause.
+2 bad input or usage (a malformed or impossible problem, a missing or damaged file, a write that
+failed), with one line naming the file and the cause; 4 an internal error (a bug), with the path of
+a log file holding its traceback. See docs/files.md.
 """
 
 from __future__ import annotations
@@ -12,9 +14,14 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from . import __version__
-from .errors import JumpoptError
+from .errors import JumpoptError, ProblemError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+#: A bug in jumpopt (an exception it did not expect): one line and the path of a log file.
+EXIT_INTERNAL = 4
+#: Bounds of ``simulate --timestep`` [s]: MuJoCo's step, 10 times finer to 100 times coarser
+#: than the default 1e-4 s.
+MIN_TIMESTEP, MAX_TIMESTEP = 1e-5, 1e-2
 
 
 def _solve(args: argparse.Namespace) -> int:
@@ -67,6 +74,9 @@ def _simulate(args: argparse.Namespace) -> int:
     from .sim import SimulationSettings, simulate_folder
     from .validation import validate
 
+    if args.timestep is not None and not MIN_TIMESTEP <= args.timestep <= MAX_TIMESTEP:
+        raise ProblemError(f"--timestep: must lie in [{MIN_TIMESTEP:g}, {MAX_TIMESTEP:g}] s (the "
+                           f"trace holds a row per step), got {args.timestep!r}")
     fields = {"kp": args.kp, "kd": args.kd, "friction": args.friction, "flight": args.flight,
               "timestep": args.timestep}
     if args.contact_time_constant is not None:
@@ -128,13 +138,10 @@ def _add_model_commands(commands) -> None:
 
 def _compare(args: argparse.Namespace) -> int:
     from .compare import compare, parse_variant, select_variants
-    from .errors import ProblemError
     from .metrics import DENSE_SAMPLES
     from .problem import load_problem
 
     samples = DENSE_SAMPLES if args.samples is None else args.samples
-    if samples < 2:
-        raise ProblemError(f"--samples: the dense grid needs at least 2 instants, got {samples}")
     names = [n.strip() for n in args.variants.split(",")] if args.variants else None
     variants = select_variants(names) + tuple(parse_variant(text) for text in args.variant)
     comparison = compare(load_problem(Path(args.problem)), variants, samples=samples,
@@ -178,7 +185,7 @@ def _sweep(args: argparse.Namespace) -> int:
 
     result = run_sweep(Path(args.sweep), args.out, workers=args.workers, executor=args.executor,
                        scheduler=args.scheduler, warm_start=not args.cold, progress=not args.quiet,
-                       figures=not args.no_figures)
+                       figures=not args.no_figures, scheduler_timeout=args.scheduler_timeout)
     counts = result.counts()
     print(f"{result.sweep.name}: {result.sweep.point_count} points x {len(result.sweep.variants)} "
           "variants: " + ", ".join(f"{counts[o]} {o}" for o in counts)
@@ -197,10 +204,19 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _positive_float(text: str) -> float:
+    value = float(text)
+    if not 0 < value < 1e6:
+        raise argparse.ArgumentTypeError(f"must be a positive number of seconds, got {text!r}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="jumpopt", description="Plan the squat jump of a 3-DOF leg on an inclined plane.")
     parser.add_argument("--version", action="version", version=f"jumpopt {__version__}")
+    parser.add_argument("--debug", action="store_true",
+                        help="show the Python traceback of an error instead of one line")
     commands = parser.add_subparsers(dest="command", required=True)
 
     solve = commands.add_parser("solve", help="plan one problem file and write its result folder")
@@ -254,6 +270,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="process pool (default), Dask cluster, or this process")
     sweep.add_argument("--scheduler", default=None,
                        help="address of a Dask scheduler, e.g. tcp://host:8786 (implies dask)")
+    sweep.add_argument("--scheduler-timeout", type=_positive_float, default=10.0,
+                       metavar="SECONDS", help="how long the scheduler may take to answer "
+                       "(default 10 s)")
     sweep.add_argument("--cold", action="store_true",
                        help="no warm starts: every solve starts cold")
     sweep.add_argument("--no-figures", action="store_true", help="write no figures")
@@ -262,17 +281,67 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _os_error_text(exc: OSError) -> str:
+    """``file: what failed`` of an OS error (both files of a rename)."""
+    names = [str(n) for n in (exc.filename, exc.filename2) if n is not None]
+    where = " -> ".join(names) if names else "(no file named)"
+    return f"{where}: {exc.strerror or exc}"
+
+
+def _internal_error(exc: BaseException, argv: Sequence[str] | None) -> str:
+    """Write the traceback of an unexpected exception to a log file; return the file's path."""
+    import tempfile
+    import time
+    import traceback
+
+    text = (f"jumpopt {__version__} internal error at {time.strftime('%Y-%m-%d %H:%M:%S')}\n"
+            f"command: {list(sys.argv[1:] if argv is None else argv)!r}\n\n"
+            + "".join(traceback.format_exception(type(exc), exc, exc.__traceback__)))
+    handle, name = tempfile.mkstemp(prefix="jumpopt-internal-error-", suffix=".log")
+    with open(handle, "w", encoding="utf-8") as stream:
+        stream.write(text)
+    return name
+
+
+def _first_line(text: str, limit: int = 500) -> str:
+    line = " ".join(str(text).split())
+    return line if len(line) <= limit else line[:limit] + "…"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``jumpopt`` console script; returns the exit code."""
+    """Entry point of the ``jumpopt`` console script; returns the exit code.
+
+    Every error is one line on stderr and an exit code: 2 bad input or usage (the message names
+    the file and the key path), 1 a planner that failed (from the command itself), 4 a bug: an
+    unexpected exception, whose traceback is written to a log file named in the line (``--debug``
+    shows it instead).
+    """
     args = build_parser().parse_args(argv)
     run: Callable[[argparse.Namespace], int] = args.run
     try:
         return run(args)
-    except JumpoptError as exc:
-        print(f"jumpopt: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except OSError as exc:
-        print(f"jumpopt: error: {exc.filename or ''}: {exc.strerror}", file=sys.stderr)
+    except KeyboardInterrupt:
+        print("jumpopt: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:
+        if args.debug:
+            raise
+        if isinstance(exc, JumpoptError):
+            message = str(exc)
+        elif isinstance(exc, OSError):
+            message = _os_error_text(exc)
+        elif isinstance(exc, MemoryError | RecursionError):
+            message = (f"the input asks for more memory or nesting than this machine has "
+                       f"({type(exc).__name__}); use smaller counts")
+        else:
+            try:
+                log = _internal_error(exc, argv)
+            except OSError:
+                log = "(no log written: the temporary folder is not writable)"
+            print(f"jumpopt: internal error: {type(exc).__name__}: {_first_line(exc, 200)} "
+                  f"(traceback in {log}; please report it)", file=sys.stderr)
+            return EXIT_INTERNAL
+        print(f"jumpopt: error: {_first_line(message)}", file=sys.stderr)
         return EXIT_BAD_INPUT
 
 

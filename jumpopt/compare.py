@@ -37,7 +37,11 @@ from .planners import Planner, make_planner
 from .problem import JumpProblem, problem_from_data
 from .result import PlanResult
 from .robot import JOINTS
+from .validation import validate
 from .variants import STANDARD_VARIANTS, PlanVariant
+
+#: The most instants of the dense judging grid (each instant is a row of every plan's metrics).
+MAX_DENSE_SAMPLES = 100_000
 
 COMPARISON_FILE = "comparison.json"
 TABLE_FILE = "comparison.csv"
@@ -215,6 +219,10 @@ def compare(problem: JumpProblem, variants: tuple[PlanVariant, ...] = STANDARD_V
     MuJoCo (:func:`jumpopt.sim.simulate_result`); None (default) does so when the ``sim`` extra is
     installed, True insists (a clear error without it), False skips it.
     """
+    if isinstance(samples, bool) or not isinstance(samples, int) \
+            or not 2 <= samples <= MAX_DENSE_SAMPLES:
+        raise ProblemError(f"--samples: the dense grid needs 2 to {MAX_DENSE_SAMPLES} instants, "
+                           f"got {samples!r}")
     names = [v.name for v in variants]
     if not names:
         raise ProblemError("variants: at least one plan variant is needed")
@@ -269,7 +277,8 @@ def parse_variant(text: str) -> PlanVariant:
             raise ProblemError(f"variant {text!r}: {value!r} is not a value") from None
     if not name.strip():
         raise ProblemError(f"variant {text!r}: needs a name before ':'")
-    return PlanVariant(name=name.strip(), overrides=overrides)
+    return validate(PlanVariant, {"name": name.strip(), "overrides": overrides},
+                    f"--variant {text[:80]!r}")
 
 
 def _split_top_level(text: str) -> list[str]:

@@ -29,6 +29,7 @@ from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from .errors import ProblemError
 from .robot import RobotSpec, load_robot
+from .solver_options import check_ipopt_options
 from .validation import Angle, StrictModel, check_tilt, load_yaml_mapping, validate
 
 #: Paper sampling (MODEL.md §3): Tables III–IV come from 30 samples with backward differences.
@@ -72,8 +73,8 @@ class MetricSettings(StrictModel):
 class DurationBounds(StrictModel):
     """Bounds of the optimizer's free push-off duration [s]."""
 
-    min: Annotated[float, Field(gt=0)] = 0.05
-    max: Annotated[float, Field(gt=0)] = 0.5
+    min: Annotated[float, Field(gt=0, le=100)] = 0.05
+    max: Annotated[float, Field(gt=0, le=100)] = 0.5
 
     @model_validator(mode="after")
     def _ordered(self) -> DurationBounds:
@@ -94,22 +95,23 @@ class CollocationSettings(StrictModel):
     * ``zmp_margin`` [m]: the ZMP stays this far inside the sole; ``torque_rate_limit`` [N·m/s]:
       |τ̇| bound; ``takeoff_momentum`` [kg·m²/s]: the angular momentum about the CoM at take-off;
     * ``solver``: ``ipopt`` or ``fatrop``; ``jit``: compile the NLP's functions (cached on disk);
-      ``max_iterations``, ``tolerance``, ``ipopt_options`` (passed through), ``verbose``.
+      ``max_iterations``, ``tolerance``, ``ipopt_options`` (numerical IPOPT options only, an
+      allowlist: :mod:`jumpopt.solver_options`), ``verbose``.
     """
 
     knots: Annotated[int, Field(ge=4, le=2000)] = 50
     scheme: Literal["trapezoidal", "hermite_simpson"] = "trapezoidal"
     dynamics: Literal["inverse", "forward"] = "inverse"
-    objective: str | dict[str, Annotated[float, Field(gt=0)]] = "torque_squared"
+    objective: str | dict[str, Annotated[float, Field(gt=0, le=1e6)]] = "torque_squared"
     duration: DurationBounds = DurationBounds()
     final_hip_angle: Literal["fixed", "free"] = "fixed"
-    zmp_margin: Annotated[float, Field(ge=0)] = 0.01
-    torque_rate_limit: Annotated[float, Field(gt=0)] = 30.0
-    takeoff_momentum: float = 0.0
+    zmp_margin: Annotated[float, Field(ge=0, le=1)] = 0.01
+    torque_rate_limit: Annotated[float, Field(gt=0, le=1e6)] = 30.0
+    takeoff_momentum: Annotated[float, Field(ge=-100, le=100)] = 0.0
     solver: Literal["ipopt", "fatrop"] = "ipopt"
     jit: bool = False
-    max_iterations: Annotated[int, Field(ge=1)] = 1000
-    tolerance: Annotated[float, Field(gt=0)] = 1e-8
+    max_iterations: Annotated[int, Field(ge=1, le=100_000)] = 1000
+    tolerance: Annotated[float, Field(ge=1e-14, le=1)] = 1e-8
     ipopt_options: dict[str, str | int | float] = {}
     verbose: bool = False
 
@@ -122,6 +124,11 @@ class CollocationSettings(StrictModel):
             raise ValueError(f"unknown objective term(s) {unknown}; valid terms are "
                              f"{list(OBJECTIVE_TERMS)} (a name, or a mapping of names to weights)")
         return value
+
+    @field_validator("ipopt_options")
+    @classmethod
+    def _allowed_options(cls, value: dict[str, Any]) -> dict[str, Any]:
+        return check_ipopt_options(value)
 
     @property
     def objective_weights(self) -> dict[str, float]:
@@ -149,9 +156,9 @@ class FlightSettings(StrictModel):
     knots: Annotated[int, Field(ge=4, le=1000)] = 30
     duration: DurationBounds = DurationBounds(min=0.02, max=0.5)
     attitude_tolerance: Annotated[Angle, Field(ge=0, le=0.5)] = math.radians(0.5)
-    cog_margin: Annotated[float, Field(ge=0)] = 0.01
-    clearance: Annotated[float, Field(ge=0)] = 0.0
-    landing_height: float = 0.0
+    cog_margin: Annotated[float, Field(ge=0, le=1)] = 0.01
+    clearance: Annotated[float, Field(ge=0, le=1)] = 0.0
+    landing_height: Annotated[float, Field(ge=-10, le=10)] = 0.0
 
 
 class LandingSettings(StrictModel):
@@ -164,7 +171,7 @@ class LandingSettings(StrictModel):
     knots: Annotated[int, Field(ge=4, le=1000)] = 40
     duration: DurationBounds = DurationBounds(min=0.05, max=1.0)
     hip_angle: Angle = math.pi / 2
-    com_y: float = -0.05
+    com_y: Annotated[float, Field(ge=-1, le=1)] = -0.05
 
 
 class JumpProblem(StrictModel):
@@ -193,7 +200,7 @@ class JumpProblem(StrictModel):
     final_hip_angle: Angle = math.pi / 4
     com_y: float = -0.05
     adjust_com_y: bool = False
-    takeoff_velocity_y: float = 0.0
+    takeoff_velocity_y: Annotated[float, Field(ge=-20, le=20)] = 0.0
     friction_coefficient: Annotated[float, Field(gt=0, le=10)] = 0.7
     evaluation: EvaluationSettings = EvaluationSettings()
     metrics: MetricSettings = MetricSettings()

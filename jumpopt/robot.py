@@ -43,6 +43,14 @@ BUILTIN_ROBOTS = Path(__file__).parent / "data" / "robots"
 _MAX_PLAUSIBLE_LENGTH = 5.0
 
 PositiveFloat = Annotated[float, Field(gt=0)]
+#: Plausibility ranges of a robot's physical values (SI): far wider than any leg, narrow enough
+#: that no product or square of them overflows or underflows on the way to the solver.
+Length = Annotated[float, Field(ge=1e-4)]
+Mass = Annotated[float, Field(ge=1e-6, le=1e4)]
+Inertia = Annotated[float, Field(ge=0, le=1e3)]
+Speed = Annotated[float, Field(gt=0, le=1e4)]            # rad/s
+Torque = Annotated[float, Field(gt=0, le=1e5)]           # N·m
+Gravity = Annotated[float, Field(ge=0.1, le=100.0)]      # m/s² (the Moon 1.6, Jupiter 25)
 
 
 # --------------------------------------------------------------------------------------------
@@ -51,10 +59,10 @@ PositiveFloat = Annotated[float, Field(gt=0)]
 class LinkSpec(StrictModel):
     """One rigid link: length l, CoM distance lc from its proximal joint, mass m, inertia I_z."""
 
-    length: PositiveFloat
+    length: Length
     com: Annotated[float, Field(ge=0)]
-    mass: PositiveFloat
-    inertia: Annotated[float, Field(ge=0)]
+    mass: Mass
+    inertia: Inertia
 
     @field_validator("length", "com")
     @classmethod
@@ -74,16 +82,16 @@ class LinkSpec(StrictModel):
 class ActuatorSpec(StrictModel):
     """A joint's motor as seen at the joint: |τ| ≤ stall_torque·(1 − |q̇|/no_load_speed)."""
 
-    stall_torque: PositiveFloat       # N·m at the joint
-    no_load_speed: PositiveFloat      # rad/s at the joint
+    stall_torque: Torque              # N·m at the joint
+    no_load_speed: Speed              # rad/s at the joint
 
 
 class JointLimits(StrictModel):
     """Limits of one joint: position interval [rad], speed bound [rad/s], torque bound [N·m]."""
 
     position: tuple[Angle, Angle]
-    velocity: PositiveFloat
-    torque: PositiveFloat
+    velocity: Speed
+    torque: Torque
 
     @model_validator(mode="after")
     def _ordered(self) -> JointLimits:
@@ -105,7 +113,7 @@ class ActuatedLinkSpec(LinkSpec):
 class FootSpec(StrictModel):
     """The two-piece foot: sole length (toe to heel), the sole part and the upright part."""
 
-    length: PositiveFloat
+    length: Length
     sole: LinkSpec
     upright: LinkSpec
 
@@ -115,7 +123,7 @@ class RobotSpec(StrictModel):
 
     name: str
     source: str = ""
-    gravity: PositiveFloat = 9.81
+    gravity: Gravity = 9.81
     foot: FootSpec
     links: tuple[ActuatedLinkSpec, ActuatedLinkSpec, ActuatedLinkSpec]
 

@@ -34,14 +34,126 @@ class StrictModel(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
 
 
+#: The largest input file read [bytes]: robot, problem and sweep files are a few kB.
+MAX_FILE_BYTES = 1_000_000
+#: The deepest nesting of mappings and lists in an input file.
+MAX_DEPTH = 50
+#: The most values (every mapping, list and scalar, each alias counted as what it stands for) and
+#: characters of scalar text that a file may expand to: an alias bomb is refused before anything
+#: is built from it.
+MAX_EXPANDED_NODES = 100_000
+MAX_EXPANDED_CHARS = 2_000_000
+#: An error message is cut to this many characters (a value quoted in it may be long).
+MAX_MESSAGE = 400
+
+
+def _short(text: str, limit: int = 120) -> str:
+    """``text`` cut to ``limit`` characters (with an ellipsis and the full length)."""
+    return text if len(text) <= limit else f"{text[:limit]}… ({len(text)} characters)"
+
+
+def _line(node_or_event: Any) -> int:
+    return node_or_event.start_mark.line + 1
+
+
+def _check_depth(text: str, path: Path) -> None:
+    """Refuse nesting deeper than :data:`MAX_DEPTH` (read as events, without recursion)."""
+    loader = yaml.SafeLoader(text)
+    depth = 0
+    try:
+        while loader.check_event():
+            event = loader.get_event()
+            if isinstance(event, yaml.MappingStartEvent | yaml.SequenceStartEvent):
+                depth += 1
+                if depth > MAX_DEPTH:
+                    raise ProblemError(f"{path}: line {_line(event)}: nested deeper than "
+                                       f"{MAX_DEPTH} levels of mappings and lists")
+            elif isinstance(event, yaml.MappingEndEvent | yaml.SequenceEndEvent):
+                depth -= 1
+    finally:
+        loader.dispose()
+
+
+def _check_nodes(root: yaml.Node, path: Path) -> None:
+    """Refuse duplicate keys (naming their line), recursive aliases, and a document expanding
+    (aliases counted as what they stand for) past the caps; linear in the distinct nodes."""
+    sizes: dict[int, tuple[int, int]] = {}
+    open_nodes: set[int] = set()
+
+    def size(node: yaml.Node) -> tuple[int, int]:
+        key = id(node)
+        if key in sizes:
+            return sizes[key]
+        if key in open_nodes:
+            raise ProblemError(f"{path}: line {_line(node)}: an alias refers to a value that "
+                               "contains it (a recursive structure)")
+        if isinstance(node, yaml.ScalarNode):
+            sizes[key] = (1, len(node.value))
+            return sizes[key]
+        open_nodes.add(key)
+        if isinstance(node, yaml.MappingNode):
+            children = [item for pair in node.value for item in pair]
+            seen: dict[Any, int] = {}
+            for key_node, _ in node.value:
+                if isinstance(key_node, yaml.ScalarNode) and key_node.tag != "tag:yaml.org,2002:merge":
+                    name = (key_node.tag, key_node.value)
+                    if name in seen:
+                        raise ProblemError(f"{path}: line {_line(key_node)}: duplicate key "
+                                           f"{_short(repr(key_node.value))} (first on line "
+                                           f"{seen[name]}): each key may appear once")
+                    seen[name] = _line(key_node)
+        else:
+            children = list(node.value)
+        nodes, chars = 1, 0
+        for child in children:
+            n, c = size(child)
+            nodes, chars = nodes + n, chars + c
+        open_nodes.discard(key)
+        sizes[key] = (nodes, chars)
+        if nodes > MAX_EXPANDED_NODES or chars > MAX_EXPANDED_CHARS:
+            raise ProblemError(f"{path}: line {_line(node)}: expands to more than "
+                               f"{MAX_EXPANDED_NODES} values or {MAX_EXPANDED_CHARS} characters "
+                               "(aliases counted as what they repeat); is it an alias bomb?")
+        return sizes[key]
+
+    size(root)
+
+
+def parse_yaml(text: str, path: Path) -> Any:
+    """The data of one YAML document, checked against the caps above before it is built."""
+    _check_depth(text, path)
+    loader = yaml.SafeLoader(text)
+    try:
+        root = loader.get_single_node()
+        if root is None:
+            return None
+        _check_nodes(root, path)
+        return loader.construct_document(root)
+    finally:
+        loader.dispose()
+
+
 def load_yaml_mapping(path: Path, what: str) -> dict[str, Any]:
-    """Read ``path`` as a YAML mapping; ``what`` names the kind of file in messages."""
+    """Read ``path`` as a YAML mapping; ``what`` names the kind of file in messages.
+
+    Refuses a file over :data:`MAX_FILE_BYTES`, nesting over :data:`MAX_DEPTH`, duplicate keys and
+    aliases that expand past :data:`MAX_EXPANDED_NODES` values, before anything is built.
+    """
+    path = Path(path)
     if not path.is_file():
         raise ProblemError(f"{path}: {what} file not found")
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        with open(path, "rb") as stream:
+            raw = stream.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise ProblemError(f"{path}: cannot read the {what} file: {exc.strerror}") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise ProblemError(f"{path}: a {what} file may hold at most {MAX_FILE_BYTES} bytes; this "
+                           "one is larger")
+    try:
+        data = parse_yaml(raw.decode("utf-8"), path)
     except yaml.YAMLError as exc:
-        raise ProblemError(f"{path}: not valid YAML: {exc}") from None
+        raise ProblemError(_short(f"{path}: not valid YAML: {exc}", MAX_MESSAGE)) from None
     except UnicodeDecodeError:
         raise ProblemError(f"{path}: not a UTF-8 text file") from None
     if not isinstance(data, dict):
@@ -71,9 +183,10 @@ def _format_error(error: dict[str, Any]) -> str:
     for prefix in ("Value error, ", "Assertion failed, "):
         if message.startswith(prefix):
             message = message[len(prefix):]
-    if kind in ("finite_number",) or "nan" in str(error.get("input", "")).lower():
-        message = f"must be a finite number, got {error.get('input')!r}"
-    return f"{where}: {message}" if where else message   # model-level checks name their fields
+    if kind == "finite_number":
+        message = f"must be a finite number, got {_short(repr(error.get('input')))}"
+    text = f"{where}: {message}" if where else message   # model-level checks name their fields
+    return _short(text, MAX_MESSAGE)
 
 
 def validate(schema: type[Model], data: Any, source: str,
@@ -85,7 +198,7 @@ def validate(schema: type[Model], data: Any, source: str,
     try:
         return schema.model_validate(data, context=context)
     except ValidationError as exc:
-        lines = [_format_error(error) for error in exc.errors()]
+        lines = [_format_error(error) for error in exc.errors(include_url=False)[:5]]
         raise ProblemError(f"{source}: " + "; ".join(lines)) from None
 
 

@@ -8,10 +8,17 @@ A variant is a name and a set of field-path overrides applied to the base proble
 
 from __future__ import annotations
 
+import re
 from typing import Any
+
+from pydantic import field_validator
 
 from .problem import JumpProblem, with_overrides
 from .validation import StrictModel
+
+#: Variant names become folder and column names: letters, digits, ``_``, ``-`` and ``.``, not
+#: starting with ``.`` (so never ``..``, nor a hidden or temporary name), at most 64 characters.
+VARIANT_NAME = re.compile(r"^[A-Za-z0-9_-][A-Za-z0-9_.-]{0,63}$")
 
 
 class PlanVariant(StrictModel):
@@ -19,6 +26,15 @@ class PlanVariant(StrictModel):
 
     name: str
     overrides: dict[str, Any] = {}
+
+    @field_validator("name")
+    @classmethod
+    def _safe_name(cls, value: str) -> str:
+        if not VARIANT_NAME.match(value):
+            raise ValueError(f"{value[:80]!r} must use only letters, digits, '_', '-' and '.', "
+                             "not start with '.', and have at most 64 characters (it names "
+                             "folders and columns)")
+        return value
 
     def apply(self, base: JumpProblem) -> JumpProblem:
         """The base problem with this variant's overrides, validated."""

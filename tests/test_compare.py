@@ -200,7 +200,7 @@ def test_cli_compare_and_plot(tmp_path, capsys):
     assert code == 2 and "variants: unknown variant(s) ['nope']" in err
     code = main(["compare", problem, "--out", str(tmp_path / "x"), "--samples", "1"])
     _, err = capsys.readouterr()
-    assert code == 2 and "--samples: the dense grid needs at least 2 instants, got 1" in err
+    assert code == 2 and "--samples: the dense grid needs 2 to 100000 instants, got 1" in err
     code = main(["compare", problem, "--out", str(tmp_path / "x"), "--variant", ":tilt=0.1"])
     _, err = capsys.readouterr()
     assert code == 2 and "variant ':tilt=0.1': needs a name before ':'" in err

@@ -148,7 +148,7 @@ def test_a_list_axis_over_a_nested_field_and_an_inline_variant():
     ({"variants": ["heuristics"]}, r"variants\[0\]: unknown variant 'heuristics'"),
     ({"variants": ["heuristic", {"name": "heuristic", "overrides": {}}]},
      r"variants: names must be unique"),
-    ({"variants": [{"name": "a/b", "overrides": {}}]}, r"variants\[0\]\.name: 'a/b' must use only"),
+    ({"variants": [{"name": "a/b", "overrides": {}}]}, r"variants\[0\]: name: 'a/b' must use only"),
     ({"variants": [{"name": "x", "overrides": {"com_y": 0.02}}]},
      r"point 0 \(tilt = 0\.0\): variant 'x': com_y = 0\.02 m lies outside the foot"),
     ({"axis": []}, r"sweep\.yaml: axis: unknown key"),

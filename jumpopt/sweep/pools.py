@@ -11,6 +11,8 @@ import concurrent.futures
 import contextlib
 import multiprocessing
 import os
+import re
+import socket
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -18,6 +20,10 @@ from typing import Any
 from ..errors import ProblemError
 
 EXECUTORS = ("process", "dask", "serial")
+#: How long [s] a Dask scheduler may take to accept a connection and answer its handshake.
+SCHEDULER_TIMEOUT = 10.0
+_SCHEDULER_ADDRESS = re.compile(r"^(?P<scheme>tcp|tls)://(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9.-]+)"
+                                r":(?P<port>[0-9]{1,5})$")
 #: Thread-count variables set to 1 for worker processes (see single_threaded_children).
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
@@ -69,8 +75,35 @@ def serial_pool() -> Iterator[WorkerPool]:
     yield WorkerPool(submit=submit, capacity=1)
 
 
+def check_scheduler(address: str, timeout: float = SCHEDULER_TIMEOUT) -> None:
+    """Refuse (:class:`ProblemError`) a scheduler address that is not ``tcp://HOST:PORT`` (or
+    ``tls://``), and a ``tcp`` scheduler that does not accept a connection and start the Dask
+    handshake within ``timeout`` seconds (a Dask server speaks first on a new connection)."""
+    match = _SCHEDULER_ADDRESS.match(address)
+    if match is None or not 0 < int(match["port"]) < 65536:
+        raise ProblemError(f"--scheduler {address[:100]!r}: not a Dask scheduler address; write "
+                           "tcp://HOST:PORT (e.g. tcp://10.0.0.5:8786)")
+    if match["scheme"] != "tcp":
+        return
+    host = match["host"].strip("[]")
+    try:
+        with socket.create_connection((host, int(match["port"])), timeout=timeout) as probe:
+            probe.settimeout(timeout)
+            answered = probe.recv(1)
+    except TimeoutError:
+        raise ProblemError(f"--scheduler {address}: no Dask handshake within {timeout:g} s (is "
+                           "it a Dask scheduler?)") from None
+    except OSError as exc:
+        raise ProblemError(f"--scheduler {address}: cannot reach the Dask scheduler "
+                           f"({exc.strerror or exc})") from None
+    if not answered:
+        raise ProblemError(f"--scheduler {address}: closed the connection without a Dask "
+                           "handshake (is it a Dask scheduler?)")
+
+
 @contextlib.contextmanager
-def dask_pool(workers: int, scheduler: str | None) -> Iterator[WorkerPool]:
+def dask_pool(workers: int, scheduler: str | None,
+              timeout: float = SCHEDULER_TIMEOUT) -> Iterator[WorkerPool]:
     """A Dask cluster: the scheduler at ``scheduler`` (``tcp://host:port``), or a local cluster
     of ``workers`` single-threaded worker processes."""
     try:
@@ -84,8 +117,9 @@ def dask_pool(workers: int, scheduler: str | None) -> Iterator[WorkerPool]:
                 n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None))
             client = stack.enter_context(Client(cluster))
         else:
+            check_scheduler(scheduler, timeout)
             try:
-                client = stack.enter_context(Client(scheduler, timeout="10s"))
+                client = stack.enter_context(Client(scheduler, timeout=f"{timeout}s"))
             except (OSError, TimeoutError) as exc:
                 raise ProblemError(f"--scheduler {scheduler}: cannot reach the Dask scheduler "
                                    f"({exc})") from None
@@ -95,8 +129,10 @@ def dask_pool(workers: int, scheduler: str | None) -> Iterator[WorkerPool]:
 
 
 @contextlib.contextmanager
-def worker_pool(executor: str, workers: int | None, scheduler: str | None) -> Iterator[WorkerPool]:
-    """The pool for ``executor`` (one of :data:`EXECUTORS`); ``workers`` defaults to the cores."""
+def worker_pool(executor: str, workers: int | None, scheduler: str | None,
+                scheduler_timeout: float = SCHEDULER_TIMEOUT) -> Iterator[WorkerPool]:
+    """The pool for ``executor`` (one of :data:`EXECUTORS`); ``workers`` defaults to the cores;
+    ``scheduler_timeout`` [s] bounds the wait for a Dask scheduler (:func:`check_scheduler`)."""
     if scheduler is not None and executor != "dask":
         executor = "dask"
     if executor not in EXECUTORS:
@@ -108,7 +144,7 @@ def worker_pool(executor: str, workers: int | None, scheduler: str | None) -> It
     if executor == "serial":
         pool = serial_pool()
     elif executor == "dask":
-        pool = dask_pool(count, scheduler)
+        pool = dask_pool(count, scheduler, scheduler_timeout)
     else:
         pool = process_pool(count)
     with pool as ready:

@@ -26,7 +26,6 @@ import hashlib
 import itertools
 import json
 import math
-import re
 import types
 from dataclasses import dataclass
 from pathlib import Path
@@ -50,8 +49,10 @@ from ..variants import STANDARD_VARIANTS, PlanVariant
 
 #: How the axes combine into points.
 COMBINE_MODES = ("product", "zip")
-#: Variant names become folder and column names: letters, digits, ``_``, ``-`` and ``.``.
-_VARIANT_NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
+#: The most points a sweep may have (over all axes; each point is validated before any work
+#: starts, about a millisecond each), and the most values of one axis.
+MAX_POINTS = 10_000
+MAX_AXIS_VALUES = MAX_POINTS
 _RANGE_KEYS = ({"start", "stop", "num"}, {"start", "stop", "step"})
 #: Units of the numeric problem fields, by field path or by the last step of the path.
 FIELD_UNITS = {"takeoff_velocity": "m/s", "takeoff_velocity_y": "m/s", "com_y": "m",
@@ -238,12 +239,19 @@ def range_values(spec: dict[str, Any], angle: bool, where: str) -> list[Any]:
             raise ProblemError(f"{where}.num: must be a whole number of values, got {num!r}")
         if num < 1:
             raise ProblemError(f"{where}.num: the axis is empty: num must be at least 1, got {num}")
+        if num > MAX_AXIS_VALUES:
+            raise ProblemError(f"{where}.num: {num} values; an axis may have at most "
+                               f"{MAX_AXIS_VALUES}")
         return np.linspace(start, stop, num).tolist() if num > 1 else [start]
     step = _range_number(spec["step"], angle, f"{where}.step")
     if step == 0 or (stop - start) * step < 0:
         raise ProblemError(f"{where}.step: the axis is empty: step {step!r} does not lead from "
                            f"start {start!r} to stop {stop!r}")
-    count = int(math.floor((stop - start) / step + 1e-9)) + 1
+    ratio = (stop - start) / step
+    if not ratio < MAX_AXIS_VALUES:
+        raise ProblemError(f"{where}.step: {step!r} from {start!r} to {stop!r} makes more than "
+                           f"{MAX_AXIS_VALUES} values, the most an axis may have")
+    count = int(math.floor(ratio + 1e-9)) + 1
     values = [start + k * step for k in range(count)]
     if all(isinstance(v, int) for v in (start, stop, step)):
         return [int(v) for v in values]
@@ -256,6 +264,9 @@ def _axis_raw_values(axis: AxisSpec, angle: bool, where: str) -> list[Any]:
     if not values:
         raise ProblemError(f"{where}.values: the axis {axis.field!r} is empty: give at least one "
                            "value")
+    if len(values) > MAX_AXIS_VALUES:
+        raise ProblemError(f"{where}.values: {len(values)} values; an axis may have at most "
+                           f"{MAX_AXIS_VALUES}")
     return values
 
 
@@ -277,9 +288,6 @@ def _resolve_variants(spec: SweepSpec, source: str) -> tuple[PlanVariant, ...]:
             variants.append(standard[item])
         else:
             variants.append(validate(PlanVariant, item, where))
-        if not _VARIANT_NAME.match(variants[-1].name):
-            raise ProblemError(f"{where}.name: {variants[-1].name!r} must use only letters, "
-                               "digits, '_', '-' and '.' (it names folders and columns)")
     names = [v.name for v in variants]
     if len(set(names)) != len(names):
         raise ProblemError(f"{source}: variants: names must be unique, got {names}")
@@ -327,6 +335,10 @@ def _expand_axes(spec: SweepSpec, base: JumpProblem, variants: tuple[PlanVariant
 def _positions(axes: tuple[SweepAxis, ...], combine: str, source: str) -> list[tuple[int, ...]]:
     lengths = [len(axis.values) for axis in axes]
     if combine == "product":
+        if math.prod(lengths) > MAX_POINTS:
+            raise ProblemError(f"{source}: axes: the grid has {math.prod(lengths)} points "
+                               f"({' × '.join(map(str, lengths))}); a sweep may have at most "
+                               f"{MAX_POINTS}")
         return list(itertools.product(*(range(n) for n in lengths)))
     if len(set(lengths)) != 1:
         raise ProblemError(f"{source}: combine: zip needs axes of equal length, got "
