@@ -106,15 +106,15 @@ def _simulate(args: argparse.Namespace) -> int:
     from .sim import SimulationSettings, simulate_folder
     from .validation import validate
 
-    if args.timestep is not None and not MIN_TIMESTEP <= args.timestep <= MAX_TIMESTEP:
-        raise ProblemError(f"--timestep: must lie in [{MIN_TIMESTEP:g}, {MAX_TIMESTEP:g}] s (the "
-                           f"trace holds a row per step), got {args.timestep!r}")
     fields = {"kp": args.kp, "kd": args.kd, "friction": args.friction, "flight": args.flight,
               "timestep": args.timestep}
     if args.contact_time_constant is not None:
         fields["contact"] = {"time_constant": args.contact_time_constant}
     settings = validate(SimulationSettings, {k: v for k, v in fields.items() if v is not None},
                         "simulate")
+    if args.timestep is not None and not MIN_TIMESTEP <= args.timestep <= MAX_TIMESTEP:
+        raise ProblemError(f"--timestep: must lie in [{MIN_TIMESTEP:g}, {MAX_TIMESTEP:g}] s (the "
+                           f"trace holds a row per step), got {args.timestep!r}")
     report = simulate_folder(args.result, settings, robot_file=args.robot)
     folder = report.write(args.out or args.result)
     for check in report.checks:
