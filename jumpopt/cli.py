@@ -11,6 +11,7 @@ docs/files.md.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -115,14 +116,52 @@ def _simulate(args: argparse.Namespace) -> int:
     if args.timestep is not None and not MIN_TIMESTEP <= args.timestep <= MAX_TIMESTEP:
         raise ProblemError(f"--timestep: must lie in [{MIN_TIMESTEP:g}, {MAX_TIMESTEP:g}] s (the "
                            f"trace holds a row per step), got {args.timestep!r}")
+    digest = _plan_digest(Path(args.result))
     report = simulate_folder(args.result, settings, robot_file=args.robot)
-    folder = report.write(args.out or args.result)
+    folder = _write_simulation(report, Path(args.result), args.out, digest)
     for check in report.checks:
         value = "not reached" if check.value is None else f"{check.value:.4g}"
         print(f"{'pass' if check.passed else 'FAIL'}  {check.name}: {value} "
               f"(tolerance {check.tolerance:g} {check.unit})")
     print(f"simulation.json, simulation_trace.csv and simulation.png written to {folder}")
     return EXIT_OK if report.passed else EXIT_FAILED
+
+
+def _plan_digest(folder: Path) -> str | None:
+    """The SHA-256 digest of a result folder's ``summary.json`` (None when there is none)."""
+    from .result import SUMMARY_FILE, text_digest
+
+    path = folder / SUMMARY_FILE
+    try:
+        return text_digest(path.read_text(encoding="utf-8")) if path.is_file() else None
+    except (OSError, UnicodeDecodeError):
+        return None
+
+
+def _write_simulation(report, result: Path, out: str | None, digest: str | None) -> Path:
+    """Write the simulation files atomically: into a new copy of the result folder swapped in
+    whole (default), or as the folder ``out``. ``simulation.json`` records the digest of the
+    ``summary.json`` it simulated; a result folder changed meanwhile is refused."""
+    from .fileio import atomic_folder, write_json
+    from .result import is_result_folder
+    from .sim import SIMULATION_FILE
+
+    def write(folder: Path) -> None:
+        report.write(folder)
+        data = json.loads((folder / SIMULATION_FILE).read_text(encoding="utf-8"))
+        write_json(folder / SIMULATION_FILE, {**data, "plan": {"folder": str(result),
+                                                               "summary_sha256": digest}})
+
+    if out is not None:
+        with atomic_folder(out, lambda f: (f / SIMULATION_FILE).is_file(), "simulation") as tmp:
+            write(tmp)
+        return Path(out)
+    with atomic_folder(result, is_result_folder, copy_from=result) as temporary:
+        if _plan_digest(temporary) != digest:
+            raise ProblemError(f"{result}: its summary.json changed while it was simulated (another "
+                               "command wrote the folder); run simulate again")
+        write(temporary)
+    return result
 
 
 def _gains(text: str) -> float | list[float]:

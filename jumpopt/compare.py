@@ -30,7 +30,7 @@ import yaml
 
 from . import __version__
 from .errors import ProblemError, ResultError
-from .fileio import rows_csv, write_json, write_text
+from .fileio import atomic_folder, rows_csv, write_json, write_text
 from .judge import judge
 from .metrics import DENSE_SAMPLES
 from .planners import Planner, make_planner
@@ -169,7 +169,12 @@ class Comparison:
     def write(self, folder: str | Path, figures: bool = True) -> Path:
         """Write the comparison folder (see the module docstring); return its path."""
         folder = Path(folder)
-        folder.mkdir(parents=True, exist_ok=True)
+        with atomic_folder(folder, lambda f: (f / COMPARISON_FILE).is_file(),
+                           "comparison") as temporary:
+            self._write_files(temporary, figures)
+        return folder
+
+    def _write_files(self, folder: Path, figures: bool) -> None:
         for name, result in self.plans.items():
             result.write(folder / PLANS_FOLDER / name)
             if name in self.simulations:        # MuJoCo's verdicts and overlay figure
@@ -182,7 +187,6 @@ class Comparison:
 
             write_figures(self.plans, folder)
         write_json(folder / COMPARISON_FILE, self.to_data())
-        return folder
 
     @classmethod
     def read(cls, folder: str | Path) -> Comparison:

@@ -30,5 +30,10 @@ class ResultError(JumpoptError, ValueError):
     """A result folder is missing files or holds corrupt ones."""
 
 
+class OutputError(JumpoptError, OSError):
+    """A file or folder could not be written (the message names it and what failed); the
+    previous content of the target is left as it was."""
+
+
 class MissingDependencyError(JumpoptError, ImportError):
     """An optional extra that a command needs is not installed (the message says which to install)."""

@@ -1,20 +1,64 @@
-"""Atomic file output: a file is either its old content or its complete new content, never half.
+"""Atomic output: a file or a folder is either its old content or its complete new content.
 
-Each writer writes to a temporary file in the same folder, flushes it to disk, then renames it over
-the target (``os.replace`` is atomic on POSIX and Windows).
+A file is written to a temporary file in the same folder, flushed to disk, then renamed over the
+target (``os.replace`` is atomic on POSIX and Windows). A folder (:func:`atomic_folder`) is written
+as a temporary sibling folder and swapped in when complete: the previous folder stays intact
+until then, nothing of it survives in the new one, and of two writers to one folder the last to
+finish wins whole. Temporary names start with :data:`TEMPORARY_PREFIX`, so that leftovers of an
+interrupted write are recognised as jumpopt's own (:func:`is_leftover`) and removed. Every write
+error is an :class:`~jumpopt.errors.OutputError` naming the file and what failed.
 """
 
 from __future__ import annotations
 
 import contextlib
 import csv
+import ctypes
+import errno
 import io
 import json
 import os
+import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
+
+from .errors import OutputError
+
+#: Every temporary file or folder jumpopt writes starts with this (followed by the target's name).
+TEMPORARY_PREFIX = ".jumpopt-tmp."
+
+
+def is_leftover(path: Path) -> bool:
+    """Whether ``path`` is a temporary file or folder of an interrupted jumpopt write."""
+    return path.name.startswith(TEMPORARY_PREFIX)
+
+
+def remove_leftovers(folder: Path) -> None:
+    """Remove the leftovers of interrupted writes (:func:`is_leftover`) directly in ``folder``."""
+    with contextlib.suppress(FileNotFoundError, NotADirectoryError):
+        for entry in folder.iterdir():
+            if is_leftover(entry):
+                _remove(entry)
+
+
+def _remove(path: Path) -> None:
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path, ignore_errors=True)
+    else:
+        with contextlib.suppress(FileNotFoundError):
+            path.unlink()
+
+
+def output_error(exc: OSError, action: str, path: str | Path | None = None,
+                 replace: tuple[Path, Path] | None = None) -> OutputError:
+    """An :class:`OutputError` naming the file of ``exc`` (else ``path``) and what failed;
+    ``replace`` = (temporary, target) names the target instead of a temporary folder."""
+    name = str(exc.filename if exc.filename is not None else path)
+    if replace is not None:
+        name = name.replace(str(replace[0]), str(replace[1]))
+    return OutputError(f"{name}: cannot {action}: {exc.strerror or exc}")
 
 
 @contextlib.contextmanager
@@ -26,17 +70,26 @@ def atomic_path(target: str | Path, suffix: str | None = None) -> Iterator[Path]
     ``target`` is left as it was.
     """
     target = Path(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    handle, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix or target.suffix,
-                                    dir=target.parent)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        handle, name = tempfile.mkstemp(prefix=f"{TEMPORARY_PREFIX}{target.name}.",
+                                        suffix=suffix or target.suffix, dir=target.parent)
+    except OSError as exc:
+        raise OutputError(f"{target}: cannot create the file: {exc.strerror or exc}") from None
     os.close(handle)
     temporary = Path(name)
-    os.chmod(temporary, 0o666 & ~_umask())      # mkstemp's 0600 would outlive the rename
     try:
-        yield temporary
-        with open(temporary, "rb") as stream:
-            os.fsync(stream.fileno())
-        os.replace(temporary, target)
+        os.chmod(temporary, 0o666 & ~_umask())      # mkstemp's 0600 would outlive the rename
+        try:
+            yield temporary
+        except OSError as exc:
+            raise output_error(exc, "write", target, replace=(temporary, target)) from None
+        try:
+            with open(temporary, "rb") as stream:
+                os.fsync(stream.fileno())
+            os.replace(temporary, target)
+        except OSError as exc:
+            raise output_error(exc, "write", target, replace=(temporary, target)) from None
     finally:
         if temporary.exists():
             temporary.unlink()
@@ -86,3 +139,102 @@ def _jsonable(value: Any) -> Any:
     if isinstance(value, float) and value != value or value in (float("inf"), float("-inf")):
         return None
     return value
+
+
+# -- folders ------------------------------------------------------------------------------------
+_RENAME_EXCHANGE = 2
+_AT_FDCWD = -100
+
+
+def _exchange(first: Path, second: Path) -> bool:
+    """Swap two paths in one atomic step (Linux ``renameat2(RENAME_EXCHANGE)``); False where the
+    system or file system cannot."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        renameat2 = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    renameat2.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p,
+                          ctypes.c_uint]
+    if renameat2(_AT_FDCWD, os.fsencode(first), _AT_FDCWD, os.fsencode(second),
+                 _RENAME_EXCHANGE) == 0:
+        return True
+    code = ctypes.get_errno()
+    if code in (errno.EINVAL, errno.ENOSYS, errno.ENOTSUP):
+        return False
+    raise OSError(code, os.strerror(code), str(second))
+
+
+def _swap_in(temporary: Path, target: Path) -> None:
+    """Put the complete folder ``temporary`` at ``target``; remove what was there."""
+    try:
+        os.rename(temporary, target)          # no folder there (or an empty one): one step
+        return
+    except OSError as exc:
+        if exc.errno not in (errno.ENOTEMPTY, errno.EEXIST):
+            raise
+    if _exchange(temporary, target):          # the old folder is now at ``temporary``
+        _remove(temporary)
+        return
+    old = Path(tempfile.mkdtemp(prefix=f"{TEMPORARY_PREFIX}{target.name}.old.",
+                                dir=target.parent))
+    os.rename(target, old / target.name)      # a short moment without a folder at ``target``
+    os.rename(temporary, target)
+    _remove(old)
+
+
+def _check_replaceable(target: Path, is_ours: Callable[[Path], bool], kind: str) -> None:
+    if target.is_symlink() or (target.exists() and not target.is_dir()):
+        raise OutputError(f"{target}: exists and is not a folder; choose another --out")
+    if not target.is_dir():
+        return
+    entries = [entry for entry in target.iterdir() if not is_leftover(entry)]
+    if entries and not is_ours(target):
+        raise OutputError(f"{target}: exists and holds files that are not a jumpopt {kind} "
+                          f"(e.g. {entries[0].name!r}); choose another --out or empty it")
+
+
+@contextlib.contextmanager
+def atomic_folder(target: str | Path, is_ours: Callable[[Path], bool],
+                  kind: str = "result", copy_from: Path | None = None) -> Iterator[Path]:
+    """Yield a new temporary folder beside ``target``; when the block completes, it replaces
+    ``target`` whole (see the module docstring).
+
+    ``target`` may be absent, empty, or a folder that ``is_ours`` recognises as one jumpopt wrote
+    (``kind`` names it in messages); anything else is refused before anything is written, so no
+    folder of the user's is ever replaced. ``copy_from``: start from a copy of that folder's
+    files (to add files to a result, as ``simulate`` does). On an exception the temporary folder
+    is removed and ``target`` is left as it was; an :class:`OutputError` names the file.
+    """
+    target = Path(target)
+    _check_replaceable(target, is_ours, kind)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        remove_leftovers(target)
+        temporary = Path(tempfile.mkdtemp(prefix=f"{TEMPORARY_PREFIX}{target.name}.",
+                                          dir=target.parent))
+    except OSError as exc:
+        raise OutputError(f"{target}: cannot create the folder: {exc.strerror or exc}") from None
+    try:
+        try:
+            os.chmod(temporary, 0o777 & ~_umask())
+            if copy_from is not None:
+                for entry in sorted(copy_from.iterdir()):
+                    if entry.is_file() and not entry.is_symlink() and not is_leftover(entry):
+                        shutil.copy2(entry, temporary / entry.name)
+        except OSError as exc:
+            raise output_error(exc, "write", target, replace=(temporary, target)) from None
+        try:
+            yield temporary
+        except OutputError as exc:
+            raise OutputError(str(exc).replace(str(temporary), str(target))) from None
+        except OSError as exc:
+            raise output_error(exc, "write", target, replace=(temporary, target)) from None
+        try:
+            _swap_in(temporary, target)
+        except OSError as exc:
+            raise output_error(exc, "replace the folder", target,
+                               replace=(temporary, target)) from None
+    finally:
+        if temporary.exists():
+            _remove(temporary)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import yaml
 
-from .fileio import write_text
+from .fileio import atomic_folder, write_text
 from .heuristic import plan_heuristic
 from .problem import JumpProblem, load_problem
 from .result import PlanResult
@@ -216,8 +216,9 @@ def report_markdown(reproduction: Reproduction) -> str:
 def write_reproduction(reproduction: Reproduction, folder: str | Path) -> Path:
     """Write ``table2.csv``, ``table3.csv``, ``table4.csv`` and ``report.md`` atomically."""
     folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    for table in TABLES:
-        write_text(folder / f"{table}.csv", _csv_text(reproduction.cells[table]))
-    write_text(folder / "report.md", report_markdown(reproduction))
+    with atomic_folder(folder, lambda f: (f / "report.md").is_file() and
+                       (f / "table2.csv").is_file(), "reproduction") as temporary:
+        for table in TABLES:
+            write_text(temporary / f"{table}.csv", _csv_text(reproduction.cells[table]))
+        write_text(temporary / "report.md", report_markdown(reproduction))
     return folder

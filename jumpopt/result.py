@@ -7,20 +7,24 @@ A result folder holds:
   metrics of :class:`jumpopt.metrics.Metrics` at the top level, the landing estimate, solver
   statistics and planner details, the jumpopt version and hashes of the problem and the robot.
 
-Both files are written atomically; ``summary.json`` is written last, so a folder with a summary
-always has the trajectory that summary describes.
+The folder is written atomically as a whole (:func:`jumpopt.fileio.atomic_folder`): a reader sees
+the previous result or the new one, never a mix, and nothing of the previous one survives.
+``summary.json`` records the SHA-256 digest, row count and columns of ``trajectory.csv``, and
+reading checks them, and every entry's type, so that a damaged or mixed folder is refused.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 from . import __version__
 from .errors import ProblemError, ResultError
-from .fileio import write_json, write_text
+from .fileio import atomic_folder, write_json, write_text
 from .flight import Landing
 from .metrics import Metrics
 from .problem import JumpProblem, problem_from_data
@@ -30,6 +34,23 @@ from .verdict import Verdict
 TRAJECTORY_FILE = "trajectory.csv"
 SUMMARY_FILE = "summary.json"
 SOLUTION_FILE = "solution.json"
+
+
+def is_result_folder(folder: Path) -> bool:
+    """Whether ``folder`` holds a result jumpopt wrote (it may then be replaced by a new one)."""
+    return any((folder / name).is_file() for name in (SUMMARY_FILE, TRAJECTORY_FILE))
+
+
+def text_digest(text: str) -> str:
+    """The SHA-256 hex digest of ``text`` as written (UTF-8)."""
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def trajectory_stamp(text: str) -> dict[str, Any]:
+    """What ``summary.json`` records of the ``trajectory.csv`` text beside it."""
+    lines = text.splitlines()
+    return {"sha256": text_digest(text), "rows": max(len(lines) - 1, 0),
+            "columns": lines[0].split(",") if lines else []}
 
 
 @dataclass(frozen=True)
@@ -76,6 +97,7 @@ class PlanResult:
             "solver": self.solver,
             "details": self.details,
             "problem": self.problem.to_data(),
+            "trajectory": trajectory_stamp(self.trajectory.to_csv()),
         }
 
     def flat_row(self) -> dict[str, Any]:
@@ -87,6 +109,7 @@ class PlanResult:
         summary = self.summary()
         summary.pop("problem")
         summary.pop("details")
+        summary.pop("trajectory")
         row: dict[str, Any] = {}
 
         def add(prefix: str, value: Any) -> None:
@@ -100,14 +123,19 @@ class PlanResult:
         return row
 
     def write(self, folder: str | Path) -> Path:
-        """Write the result folder (created if needed); return its path."""
+        """Write the result folder atomically, replacing a previous result there whole; return
+        its path. A folder holding anything else is refused (:class:`~jumpopt.errors.OutputError`)."""
         folder = Path(folder)
-        folder.mkdir(parents=True, exist_ok=True)
+        with atomic_folder(folder, is_result_folder) as temporary:
+            self.write_files(temporary)
+        return folder
+
+    def write_files(self, folder: Path) -> None:
+        """Write the result's files into the existing folder ``folder`` (no atomic swap)."""
         write_text(folder / TRAJECTORY_FILE, self.trajectory.to_csv())
         if self.solution is not None:
             write_json(folder / SOLUTION_FILE, self.solution)
         write_json(folder / SUMMARY_FILE, self.summary())
-        return folder
 
     @classmethod
     def read(cls, folder: str | Path) -> PlanResult:
@@ -137,6 +165,8 @@ class PlanResult:
             summary = json.loads(summary_text, parse_constant=None)
         except json.JSONDecodeError as exc:
             raise ResultError(f"{summary_path}: not valid JSON ({exc})") from None
+        check_summary(summary, str(summary_path))
+        check_trajectory(summary, trajectory_text, str(trajectory_path))
         trajectory = Trajectory.from_csv(trajectory_text, str(trajectory_path))
         try:
             problem = problem_from_data(summary["problem"], f"{summary_path}: problem")
@@ -169,4 +199,79 @@ def _read_solution(path: Path) -> dict[str, Any] | None:
 
 
 def _nan_for_null(summary: dict[str, Any]) -> dict[str, Any]:
-    return {k: (float("nan") if v is None else v) for k, v in summary.items()}
+    def nan(value: Any) -> Any:
+        if value is None:
+            return math.nan
+        return {k: nan(v) for k, v in value.items()} if isinstance(value, dict) else value
+
+    return {item.name: nan(summary[item.name]) for item in fields(Metrics)}
+
+
+# -- checks on read ------------------------------------------------------------------------------
+_TEXT = (str,)
+_NUMBER = (int, float)
+#: The entries of ``summary.json`` besides the metrics, and the types each may have.
+_SUMMARY_ENTRIES: dict[str, tuple[type, ...]] = {
+    "method": _TEXT, "success": (bool,), "status": _TEXT, "message": _TEXT,
+    "jumpopt_version": _TEXT, "problem": (dict,), "solver": (dict,), "details": (dict,),
+    "landing": (dict, type(None)), "phases": (dict, type(None)), "verdict": (dict, type(None)),
+    "trajectory": (dict,),
+}
+_OPTIONAL = {"solver", "details", "landing", "phases", "verdict", "trajectory"}
+
+
+def _is_number(value: Any) -> bool:
+    return value is None or (isinstance(value, _NUMBER) and not isinstance(value, bool))
+
+
+def _entry_problem(name: str, value: Any, kind: Any) -> str | None:
+    """What is wrong with the metric ``name`` of declared type ``kind`` (None: nothing)."""
+    if kind in ("bool", bool):
+        return None if isinstance(value, bool) else "must be true or false"
+    if kind in ("float", float):
+        return None if _is_number(value) else "must be a number"
+    if not isinstance(value, dict) or not all(_is_number(v) for v in value.values()):
+        return "must be a mapping of names to numbers"
+    if kind == "JointValues" and set(value) != {"ankle", "knee", "hip"}:
+        return "must have the keys ankle, knee and hip"
+    return None
+
+
+def check_summary(summary: Any, source: str) -> None:
+    """Refuse (:class:`ResultError` naming ``source`` and the entry) a ``summary.json`` whose
+    entries are missing or of the wrong type."""
+    if not isinstance(summary, dict):
+        raise ResultError(f"{source}: must be a JSON object")
+    for name, types in _SUMMARY_ENTRIES.items():
+        if name not in summary:
+            if name in _OPTIONAL:
+                continue
+            raise ResultError(f"{source}: {name}: missing")
+        if not isinstance(summary[name], types) or (bool not in types and
+                                                    isinstance(summary[name], bool)):
+            raise ResultError(f"{source}: {name}: must be "
+                              f"{' or '.join(t.__name__ for t in types)}, got "
+                              f"{type(summary[name]).__name__}")
+    for item in fields(Metrics):
+        if item.name not in summary:
+            raise ResultError(f"{source}: {item.name}: missing")
+        problem = _entry_problem(item.name, summary[item.name], item.type)
+        if problem is not None:
+            raise ResultError(f"{source}: {item.name}: {problem}")
+
+
+def check_trajectory(summary: dict[str, Any], text: str, source: str) -> None:
+    """Refuse a ``trajectory.csv`` text that is not the one ``summary`` records (digest, rows,
+    columns). A summary written before jumpopt recorded them is checked for nothing here."""
+    stamp = summary.get("trajectory")
+    if stamp is None:
+        return
+    actual = trajectory_stamp(text)
+    if not isinstance(stamp, dict) or stamp.get("columns") != actual["columns"]:
+        raise ResultError(f"{source}: its columns are not those its summary.json records")
+    if stamp.get("rows") != actual["rows"]:
+        raise ResultError(f"{source}: holds {actual['rows']} rows, its summary.json records "
+                          f"{stamp.get('rows')} (a damaged or mixed result folder)")
+    if stamp.get("sha256") != actual["sha256"]:
+        raise ResultError(f"{source}: its SHA-256 digest differs from the one its summary.json "
+                          "records (a damaged or mixed result folder)")

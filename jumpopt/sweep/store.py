@@ -10,10 +10,13 @@ Layout of ``DIR``::
     sweep.csv                           one row per point and variant (see SweepResult.rows)
     figures/*.png, report.md            written by jumpopt.sweep.report
 
-``point.json`` is written last and atomically, so a point is done exactly when it exists. On a
-restart :meth:`SweepStore.open` checks that ``DIR`` holds the same sweep (same digest), removes the
-partial folders of points that were in flight, and reports the done ones, which are skipped.
-Points whose worker crashed (outcome ``crash``) are not done: they run again on a restart.
+Each point's folder is written whole and renamed into place (``point.json`` last in it), so a point
+is done exactly when its ``point.json`` exists. On a restart :meth:`SweepStore.open` checks that
+``DIR`` holds the same sweep (the whole specification: axes, variants and their overrides,
+``simulate``, every point's problem; a difference is refused, naming what changed), removes the
+partial folders of points that were in flight and the leftovers of interrupted writes, and reports
+the done ones, which are skipped. A done point whose result files are damaged (they do not match
+the digest in their ``summary.json``) runs again, as do points whose worker crashed (``crash``).
 """
 
 from __future__ import annotations
@@ -30,8 +33,23 @@ import numpy as np
 
 from .. import __version__
 from ..errors import ProblemError, ResultError
-from ..fileio import rows_csv, write_json, write_text
-from ..result import SOLUTION_FILE, SUMMARY_FILE, TRAJECTORY_FILE, PlanResult
+from ..fileio import (
+    atomic_folder,
+    is_leftover,
+    json_text,
+    remove_leftovers,
+    rows_csv,
+    write_json,
+    write_text,
+)
+from ..result import (
+    SOLUTION_FILE,
+    SUMMARY_FILE,
+    TRAJECTORY_FILE,
+    PlanResult,
+    check_summary,
+    check_trajectory,
+)
 from ..sim import SIMULATION_FILE
 from .spec import Sweep
 
@@ -173,6 +191,75 @@ def _cell(value: Any) -> str:
     return str(value)
 
 
+#: Outcomes whose point folder holds the result files (``trajectory.csv``, ``summary.json``).
+_WITH_FILES = ("ok", "violates", "failed")
+#: Entries of ``sweep.json`` that must be equal to resume (``source`` may differ: another cwd).
+_SPEC_KEYS = ("combine", "axes", "variants", "simulate", "points", "base_problem", "digest")
+
+
+def spec_changes(stored: dict[str, Any], sweep: Sweep) -> list[str]:
+    """What differs between a stored ``sweep.json`` and ``sweep`` (empty: the same sweep)."""
+    current = json.loads(json_text(sweep.describe()))
+    changed = []
+    for key in _SPEC_KEYS:
+        if key not in stored:
+            continue
+        old, new = stored[key], current[key]
+        if old == new:
+            continue
+        if key == "variants":
+            names = [v.get("name") for v in old if isinstance(v, dict)] \
+                if isinstance(old, list) else old
+            changes = [f"variant {v['name']!r} overrides {_short(v['overrides'])}" for v in new
+                       if v not in old]
+            changed.append(f"variants: was {_short(names)}" + (
+                f", now {'; '.join(changes)}" if changes else f", now {[v['name'] for v in new]}"))
+        elif key == "digest":
+            if not changed:
+                changed.append("the problems of the points (the base problem or its robot)")
+        elif key == "base_problem":
+            keys = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k)) \
+                if isinstance(old, dict) else ["base_problem"]
+            changed.append(f"base problem: {', '.join(keys)}")
+        else:
+            changed.append(f"{key}: was {_short(old)}, now {_short(new)}")
+    return changed
+
+
+def _short(value: Any, limit: int = 120) -> str:
+    text = json.dumps(value) if not isinstance(value, str) else value
+    return text if len(text) <= limit else text[:limit] + "…"
+
+
+def _leftover(entry: Path) -> bool:
+    """A temporary file of an interrupted write (jumpopt's own, or of the manifest or table)."""
+    return is_leftover(entry) or entry.name.startswith((f".{MANIFEST_FILE}.", f".{TABLE_FILE}."))
+
+
+def _remove_own_leftovers(folder: Path) -> None:
+    if folder.is_dir():
+        for entry in folder.iterdir():
+            if _leftover(entry) and entry.is_file():
+                entry.unlink()
+        remove_leftovers(folder)
+
+
+def _intact(where: Path, record: PointRecord) -> bool:
+    """Whether a done point's result files are whole: both present, and the trajectory the one
+    its summary records (damaged points run again)."""
+    if record.outcome not in _WITH_FILES:
+        return True
+    try:
+        summary_text = (where / SUMMARY_FILE).read_text(encoding="utf-8")
+        summary = json.loads(summary_text)
+        check_summary(summary, str(where / SUMMARY_FILE))
+        check_trajectory(summary, (where / TRAJECTORY_FILE).read_text(encoding="utf-8"),
+                         str(where / TRAJECTORY_FILE))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, ResultError):
+        return False
+    return True
+
+
 def point_folder(folder: Path, sweep: Sweep, variant: str, point: int) -> Path:
     """``folder/points/<variant>/<index>``, the index zero-padded to the sweep's size."""
     width = max(4, len(str(sweep.point_count - 1)))
@@ -202,15 +289,20 @@ class SweepStore:
             except (json.JSONDecodeError, UnicodeDecodeError):
                 raise ProblemError(f"{manifest}: not valid JSON; remove the folder or choose "
                                    "another --out") from None
-            if stored.get("digest") != sweep.digest():
+            changed = spec_changes(stored, sweep) if isinstance(stored, dict) else ["sweep.json"]
+            if changed:
                 raise ProblemError(
-                    f"{folder}: holds the results of a different sweep ({stored.get('name')!r}, "
-                    f"digest {stored.get('digest')}, this one {sweep.digest()}): choose another "
-                    "--out folder or remove it")
-        elif folder.exists() and any(folder.iterdir()):
+                    f"{folder}: holds the results of a different sweep "
+                    f"({stored.get('name') if isinstance(stored, dict) else None!r}); changed: "
+                    f"{'; '.join(changed)}. Choose another --out folder, or remove it to start "
+                    "again")
+        elif folder.exists() and not folder.is_dir():
+            raise ProblemError(f"{folder}: exists and is not a folder; choose another --out")
+        elif folder.exists() and any(not _leftover(e) for e in folder.iterdir()):
             raise ProblemError(f"{folder}: exists and is not a sweep folder (no {MANIFEST_FILE}); "
                                "choose another --out folder")
         else:
+            _remove_own_leftovers(folder)
             write_json(manifest, {**sweep.describe(), "jumpopt_version": __version__})
         store = cls(folder=folder, sweep=sweep, done={})
         store.done = store._scan(tidy=True)
@@ -231,12 +323,15 @@ class SweepStore:
                                                    str(record_path))
                 except (json.JSONDecodeError, UnicodeDecodeError, ResultError):
                     record = None
-                if record is not None and record.outcome != "crash":
+                if record is not None and record.outcome != "crash" and _intact(where, record):
                     done[(variant, point)] = record
                     continue
             if tidy:
                 shutil.rmtree(where)
         if tidy:
+            _remove_own_leftovers(self.folder)
+            for variant in self.sweep.variants:
+                remove_leftovers(self.folder / "points" / variant.name)
             for stale in self.folder.glob(f".{TABLE_FILE}.*"):
                 stale.unlink()
         return done
@@ -249,12 +344,12 @@ class SweepStore:
         answer: ``trajectory.csv``, ``solution.json``, ``summary.json``, in the order of
         :meth:`PlanResult.write`), then the record (last)."""
         where = self.folder_of(record.variant, record.point)
-        where.mkdir(parents=True, exist_ok=True)
         files = answer.get("files") or {}
-        for name in (TRAJECTORY_FILE, SOLUTION_FILE, SIMULATION_FILE, SUMMARY_FILE):
-            if files.get(name) is not None:
-                write_text(where / name, files[name])
-        write_json(where / RECORD_FILE, record.to_data())
+        with atomic_folder(where, lambda _: True, "sweep point") as temporary:
+            for name in (TRAJECTORY_FILE, SOLUTION_FILE, SIMULATION_FILE, SUMMARY_FILE):
+                if files.get(name) is not None:
+                    write_text(temporary / name, files[name])
+            write_json(temporary / RECORD_FILE, record.to_data())
         if record.outcome != "crash":
             self.done[(record.variant, record.point)] = record
 
