@@ -112,7 +112,7 @@ class CollocationSettings(StrictModel):
     jit: bool = False
     max_iterations: Annotated[int, Field(ge=1, le=100_000)] = 1000
     tolerance: Annotated[float, Field(ge=1e-14, le=1)] = 1e-8
-    ipopt_options: dict[str, str | int | float] = {}
+    ipopt_options: dict[str, Any] = {}     # checked by jumpopt.solver_options
     verbose: bool = False
 
     @field_validator("objective")

@@ -166,8 +166,8 @@ class PlanResult:
         except json.JSONDecodeError as exc:
             raise ResultError(f"{summary_path}: not valid JSON ({exc})") from None
         check_summary(summary, str(summary_path))
-        check_trajectory(summary, trajectory_text, str(trajectory_path))
         trajectory = Trajectory.from_csv(trajectory_text, str(trajectory_path))
+        check_trajectory(summary, trajectory_text, str(trajectory_path))
         try:
             problem = problem_from_data(summary["problem"], f"{summary_path}: problem")
             metrics = Metrics.from_dict(_nan_for_null(summary))

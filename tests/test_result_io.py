@@ -71,7 +71,7 @@ def test_missing_files_are_named(tmp_path, result):
 
 @pytest.mark.parametrize("name, content, message", [
     ("summary.json", "{not json", r"summary\.json: not valid JSON"),
-    ("summary.json", "{}", r"summary\.json: missing or malformed entry"),
+    ("summary.json", "{}", r"summary\.json: method: missing"),
     ("trajectory.csv", "", r"trajectory\.csv: empty file"),
     ("trajectory.csv", "a,b\n1,2\n3,4\n", r"trajectory\.csv: unexpected columns"),
     ("trajectory.csv", ",".join(CSV_COLUMNS) + "\n1,2\n", r"trajectory\.csv: needs at least two"),

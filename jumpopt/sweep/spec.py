@@ -218,6 +218,11 @@ def _range_number(value: Any, angle: bool, where: str) -> float:
             return parse_angle(value)
         except ValueError as exc:
             raise ProblemError(f"{where}: {exc}") from None
+    if isinstance(value, str):          # YAML 1.1 reads 1e-3 (no dot) as text
+        try:
+            value = float(value)
+        except ValueError:
+            pass
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
         raise ProblemError(f"{where}: must be a finite number (this field is not an angle, so "
                            f"angle strings are not accepted), got {value!r}")
