@@ -17,6 +17,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from . import __version__
+from . import commands as toolkit
 from .errors import JumpoptError, ProblemError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_VIOLATES = 0, 1, 2, 3
@@ -41,7 +42,7 @@ def _solve(args: argparse.Namespace) -> int:
     from .planners import make_planner
     from .problem import load_problem, with_overrides
 
-    problem = load_problem(Path(args.problem))
+    problem = load_problem(args.problem)
     if args.verbose:
         problem = with_overrides(problem, {"collocation.verbose": True}, str(args.problem))
     result = with_verdict(make_planner(problem.method).solve(problem))
@@ -90,10 +91,10 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 def _export_model(args: argparse.Namespace) -> int:
     from .export import MjcfOptions, export_model
-    from .robot import load_robot
+    from .urdf import load_leg
     from .validation import validate
 
-    robot = load_robot(args.robot)
+    robot = load_leg(args.robot)
     fields = {"tilt": args.tilt, "friction": args.friction, "base": args.base}
     options = validate(MjcfOptions, {k: v for k, v in fields.items() if v is not None},
                        "export-model")
@@ -180,7 +181,8 @@ def _add_model_commands(commands) -> None:
     export = commands.add_parser(
         "export-model", help="write the leg as MJCF (with its tilted ground) or URDF")
     export.add_argument("--robot", default="miyadaira2018",
-                        help="robot file, or a built-in robot name (default: miyadaira2018)")
+                        help="robot file, URDF (.urdf), or a built-in robot name (default: "
+                        "miyadaira2018)")
     export.add_argument("--format", required=True, choices=["mjcf", "urdf"])
     export.add_argument("--out", required=True, help="file to write")
     export.add_argument("--tilt", help="the plane's tilt φ (radians, or e.g. 'pi/18', '10 deg')")
@@ -215,7 +217,7 @@ def _compare(args: argparse.Namespace) -> int:
     samples = DENSE_SAMPLES if args.samples is None else args.samples
     names = [n.strip() for n in args.variants.split(",")] if args.variants else None
     variants = select_variants(names) + tuple(parse_variant(text) for text in args.variant)
-    comparison = compare(load_problem(Path(args.problem)), variants, samples=samples,
+    comparison = compare(load_problem(args.problem), variants, samples=samples,
                          simulate=args.simulate)
     comparison.write(args.out, figures=not args.no_figures)
     codes = []
@@ -292,7 +294,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
 
     solve = commands.add_parser("solve", help="plan one problem file and write its result folder")
-    solve.add_argument("problem", help="problem YAML file")
+    solve.add_argument("problem", help="problem YAML file, or a built-in name (jumpopt list)")
     solve.add_argument("--out", required=True, help="result folder to write")
     solve.add_argument("--verbose", action="store_true", help="show the NLP solver's output")
     solve.set_defaults(run=_solve)
@@ -306,7 +308,8 @@ def build_parser() -> argparse.ArgumentParser:
     comparison = commands.add_parser(
         "compare", help="plan one problem with the heuristic (with and without the y_CoM "
         "adjustment) and the optimizer; judge them by one metric code; write tables and figures")
-    comparison.add_argument("problem", help="problem YAML file (the base of every variant)")
+    comparison.add_argument("problem", help="problem YAML file or built-in name (the base of "
+                            "every variant)")
     comparison.add_argument("--out", required=True, help="comparison folder to write")
     comparison.add_argument("--variants", default=None,
                             help="comma-separated standard variants (default: heuristic,"
@@ -350,6 +353,7 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--no-figures", action="store_true", help="write no figures")
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
     sweep.set_defaults(run=_sweep)
+    toolkit.register(commands)
     return parser
 
 

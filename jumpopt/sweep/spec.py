@@ -35,8 +35,10 @@ import numpy as np
 from pydantic import BaseModel, Field, field_validator
 
 from ..angles import parse_angle
+from ..catalog import is_builtin_name
 from ..errors import ProblemError
 from ..problem import (
+    ItemName,
     JumpProblem,
     field_path_steps,
     field_value,
@@ -193,6 +195,8 @@ def is_angle_field(path: str) -> bool:
         if get_origin(annotation) is Annotated:
             annotation = get_args(annotation)[0]
         candidates = _member_models(annotation)
+        if isinstance(step, ItemName):      # links[knee]: every link has the same schema
+            step = 0
         if isinstance(step, int):
             container = next((c for c in candidates if get_origin(c) in (tuple, list)), None)
             if container is None:
@@ -302,7 +306,7 @@ def _resolve_variants(spec: SweepSpec, source: str) -> tuple[PlanVariant, ...]:
 def _base_problem(spec: SweepSpec, source: str, base_dir: Path) -> JumpProblem:
     if isinstance(spec.base, str):
         try:
-            return load_problem(base_dir / spec.base)
+            return load_problem(spec.base if is_builtin_name(spec.base) else base_dir / spec.base)
         except ProblemError as exc:
             raise ProblemError(f"{source}: base: {exc}") from None
     return problem_from_data(spec.base, f"{source}: base", base_dir=base_dir)
