@@ -61,7 +61,7 @@ FIELD_DOCS: dict[str, dict[str, tuple[str, str]]] = {
         "collocation.jit": ("", "compile the NLP's functions (cached on disk)"),
         "collocation.max_iterations": ("", "solver iteration limit"),
         "collocation.tolerance": ("", "solver tolerance"),
-        "collocation.ipopt_options": ("", "options passed through to IPOPT"),
+        "collocation.ipopt_options": ("", "numerical IPOPT options only (an allowlist, docs/files.md)"),
         "collocation.verbose": ("", "print the solver's output"),
         "phases": ("", "[pushoff], [pushoff, flight] or [pushoff, flight, landing]"),
         "flight": ("", "the optimizer's flight phase"),

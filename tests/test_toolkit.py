@@ -54,7 +54,7 @@ def test_init_writes_a_starter_that_validates(tmp_path, capsys, source):
     assert code == 0 and f"starter problem written to {path}" in out
     text = path.read_text()
     assert "attitude_tolerance:" in text and "# [m/s]; vertical CoM speed at take-off" in text
-    assert "torque_rate_limit: 30.0  # [N·m/s]; > 0; bound on |τ̇| between knots" in text
+    assert "torque_rate_limit: 30.0  # [N·m/s]; > 0, ≤ 1e+06; bound on |τ̇| between knots" in text
     problem = load_problem(path)
     if source:
         assert problem == load_problem(source)
