@@ -7,7 +7,9 @@ reference:
 
 * process times (new ``python`` processes): ``python -c "import casadi, numpy"`` is the reference;
   ``jumpopt --help``, ``import jumpopt.optimizer`` and ``jumpopt solve problems/optimized/case03.yaml``
-  with an empty solver cache (builds and stores the solver) and with a filled one (loads it);
+  with an empty solver cache (builds and stores the solver) and with a filled one (loads it), and
+  the same problem with ``collocation.jit: true`` and a filled cache (loads the compiled library;
+  the one compile that fills it is not timed);
 * in-process solver preparation for case 03 (N = 50, IPOPT): building a cold and a warm solver as
   before the cache (two ``nlpsol`` with ``expand``, each deriving its own functions) is the
   reference; the cache building one set of functions for both, and loading it from disk;
@@ -16,8 +18,11 @@ reference:
   reference and a filled one (its workers load the solver instead of building it).
 
 Run from the repository root: ``python benchmarks/bench_process.py [--repeats 5]
-[--sweep-repeats 3] [--json results/benchmarks/bench_process.json]``. The machine (CPU, cores) and
-its load average before and after are printed and stored: other processes inflate the times.
+[--sweep-repeats 3] [--before CHECKOUT] [--json results/benchmarks/bench_process.json]``, where
+``--before`` names a checkout of an earlier commit whose ``jumpopt solve`` is timed as well (run
+from that folder, so it imports that code; e.g. ``git worktree add --detach /tmp/before 7687dfc``).
+The machine (CPU, cores) and its load average before and after are printed and stored: other
+processes inflate the times.
 """
 
 from __future__ import annotations
@@ -47,11 +52,12 @@ def machine() -> dict[str, object]:
             "load_average": list(os.getloadavg())}
 
 
-def process_time(command: list[str], cache: Path) -> float:
-    """Wall time [s] of one process run from the repository root with solver cache ``cache``."""
+def process_time(command: list[str], cache: Path, cwd: Path = REPO) -> float:
+    """Wall time [s] of one process run in ``cwd`` (default: this repository) with solver cache
+    ``cache``."""
     env = {**os.environ, CACHE_VARIABLE: str(cache)}
     start = time.perf_counter()
-    subprocess.run(command, cwd=REPO, env=env, check=True, capture_output=True)
+    subprocess.run(command, cwd=cwd, env=env, check=True, capture_output=True)
     return time.perf_counter() - start
 
 
@@ -65,17 +71,29 @@ def interleaved(configurations: dict[str, Callable[[], float]], repeats: int) ->
     return {name: statistics.median(values) for name, values in samples.items()}
 
 
-def process_figures(scratch: Path, repeats: int) -> dict[str, float]:
+def compiled_case(scratch: Path) -> Path:
+    """Case 03 with ``collocation.jit: true``, as a problem file in ``scratch``."""
+    text = CASE.read_text(encoding="utf-8")
+    text = text.replace("robot: ../robots/", f"robot: {CASE.parent.parent / 'robots'}/")
+    path = scratch / "case03_jit.yaml"
+    path.write_text(text.replace("\ncollocation:\n", "\ncollocation:\n  jit: true\n"), "utf-8")
+    return path
+
+
+def process_figures(scratch: Path, repeats: int, before: Path | None) -> dict[str, float]:
     python = sys.executable
     solve = [python, "-m", "jumpopt", "solve", str(CASE), "--out", str(scratch / "out")]
+    compiled = [python, "-m", "jumpopt", "solve", str(compiled_case(scratch)), "--out",
+                str(scratch / "out_jit")]
     filled = scratch / "filled"
     process_time(solve, filled)                                      # fill it once, untimed
+    process_time(compiled, filled)
     counter = iter(range(10**6))
 
     def empty() -> Path:
         return scratch / f"empty{next(counter)}"
 
-    return interleaved({
+    configurations = {
         "bare import casadi, numpy": lambda: process_time(
             [python, "-c", "import casadi, numpy"], filled),
         "jumpopt --help": lambda: process_time([python, "-m", "jumpopt", "--help"], filled),
@@ -83,7 +101,12 @@ def process_figures(scratch: Path, repeats: int) -> dict[str, float]:
             [python, "-c", "import jumpopt.optimizer"], filled),
         "jumpopt solve case03, empty cache": lambda: process_time(solve, empty()),
         "jumpopt solve case03, filled cache": lambda: process_time(solve, filled),
-    }, repeats)
+        "jumpopt solve case03 (jit), filled cache": lambda: process_time(compiled, filled),
+    }
+    if before is not None:
+        configurations[f"jumpopt solve case03, code of {before}"] = lambda: process_time(
+            solve, scratch / f"before{next(counter)}", cwd=before)
+    return interleaved(configurations, repeats)
 
 
 def preparation_figures(scratch: Path, repeats: int) -> dict[str, float]:
@@ -157,13 +180,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--sweep-repeats", type=int, default=3)
+    parser.add_argument("--before", type=Path, default=None,
+                        help="checkout of an earlier commit, timed as a reference")
     parser.add_argument("--json", default=str(REPO / "results" / "benchmarks" /
                                               "bench_process.json"))
     args = parser.parse_args()
     before = machine()
     with tempfile.TemporaryDirectory() as folder:
         scratch = Path(folder)
-        processes = process_figures(scratch, args.repeats)
+        processes = process_figures(scratch, args.repeats, args.before)
         preparation = preparation_figures(scratch, args.repeats)
         sweeps = sweep_figures(scratch, args.sweep_repeats)
     after = os.getloadavg()
