@@ -9,9 +9,9 @@ A variant is a name and a set of field-path overrides applied to the base proble
 from __future__ import annotations
 
 import re
-from typing import Any
+from typing import Annotated, Any
 
-from pydantic import field_validator
+from pydantic import Field, field_validator
 
 from .problem import JumpProblem, with_overrides
 from .validation import StrictModel
@@ -22,10 +22,15 @@ VARIANT_NAME = re.compile(r"^[A-Za-z0-9_-][A-Za-z0-9_.-]{0,63}$")
 
 
 class PlanVariant(StrictModel):
-    """One plan to run: ``name`` (unique, used in file and column names) and ``overrides``."""
+    """One plan to run: ``name`` (unique, used in file and column names) and ``overrides``.
+
+    ``robustness`` (sweeps): play each of the variant's plans this many times in MuJoCo under the
+    default perturbations (docs/robustness.md) and add the success rate to its row.
+    """
 
     name: str
     overrides: dict[str, Any] = {}
+    robustness: Annotated[int, Field(ge=1, le=10_000)] | None = None
 
     @field_validator("name")
     @classmethod
