@@ -30,14 +30,18 @@ import yaml
 
 from . import __version__
 from .errors import ProblemError, ResultError
-from .fileio import rows_csv, write_json, write_text
+from .fileio import atomic_folder, rows_csv, write_json, write_text
 from .judge import judge
 from .metrics import DENSE_SAMPLES
 from .planners import Planner, make_planner
 from .problem import JumpProblem, problem_from_data
 from .result import PlanResult
 from .robot import JOINTS
+from .validation import validate
 from .variants import STANDARD_VARIANTS, PlanVariant
+
+#: The most instants of the dense judging grid (each instant is a row of every plan's metrics).
+MAX_DENSE_SAMPLES = 100_000
 
 COMPARISON_FILE = "comparison.json"
 TABLE_FILE = "comparison.csv"
@@ -168,7 +172,12 @@ class Comparison:
     def write(self, folder: str | Path, figures: bool = True) -> Path:
         """Write the comparison folder (see the module docstring); return its path."""
         folder = Path(folder)
-        folder.mkdir(parents=True, exist_ok=True)
+        with atomic_folder(folder, lambda f: (f / COMPARISON_FILE).is_file(),
+                           "comparison") as temporary:
+            self._write_files(temporary, figures)
+        return folder
+
+    def _write_files(self, folder: Path, figures: bool) -> None:
         for name, result in self.plans.items():
             result.write(folder / PLANS_FOLDER / name)
             if name in self.simulations:        # MuJoCo's verdicts and overlay figure
@@ -184,7 +193,6 @@ class Comparison:
 
             write_figures(self.plans, folder)
         write_json(folder / COMPARISON_FILE, self.to_data())
-        return folder
 
     @classmethod
     def read(cls, folder: str | Path) -> Comparison:
@@ -225,6 +233,10 @@ def compare(problem: JumpProblem, variants: tuple[PlanVariant, ...] = STANDARD_V
     (:func:`jumpopt.robust.run_campaign`, seed 0, on ``workers`` processes, or as
     ``robustness_executor`` says: ``process``, ``dask`` or ``serial``).
     """
+    if isinstance(samples, bool) or not isinstance(samples, int) \
+            or not 2 <= samples <= MAX_DENSE_SAMPLES:
+        raise ProblemError(f"--samples: the dense grid needs 2 to {MAX_DENSE_SAMPLES} instants, "
+                           f"got {samples!r}")
     names = [v.name for v in variants]
     if not names:
         raise ProblemError("variants: at least one plan variant is needed")
@@ -303,7 +315,8 @@ def parse_variant(text: str) -> PlanVariant:
             raise ProblemError(f"variant {text!r}: {value!r} is not a value") from None
     if not name.strip():
         raise ProblemError(f"variant {text!r}: needs a name before ':'")
-    return PlanVariant(name=name.strip(), overrides=overrides)
+    return validate(PlanVariant, {"name": name.strip(), "overrides": overrides},
+                    f"--variant {text[:80]!r}")
 
 
 def _split_top_level(text: str) -> list[str]:

@@ -33,6 +33,8 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from .errors import RobotError
+from .plane import normal as plane_normal
+from .plane import normal_tangential, sole_angle
 from .validation import Angle, StrictModel, load_yaml_mapping, validate
 
 #: Joint names of the three actuated joints, in chain order (paper: θ3, θ4, θ5).
@@ -43,6 +45,14 @@ BUILTIN_ROBOTS = Path(__file__).parent / "data" / "robots"
 _MAX_PLAUSIBLE_LENGTH = 5.0
 
 PositiveFloat = Annotated[float, Field(gt=0)]
+#: Plausibility ranges of a robot's physical values (SI): far wider than any leg, narrow enough
+#: that no product or square of them overflows or underflows on the way to the solver.
+Length = Annotated[float, Field(ge=1e-4)]
+Mass = Annotated[float, Field(ge=1e-6, le=1e4)]
+Inertia = Annotated[float, Field(ge=0, le=1e3)]
+Speed = Annotated[float, Field(gt=0, le=1e4)]            # rad/s
+Torque = Annotated[float, Field(gt=0, le=1e5)]           # N·m
+Gravity = Annotated[float, Field(ge=0.1, le=100.0)]      # m/s² (the Moon 1.6, Jupiter 25)
 
 
 # --------------------------------------------------------------------------------------------
@@ -51,10 +61,10 @@ PositiveFloat = Annotated[float, Field(gt=0)]
 class LinkSpec(StrictModel):
     """One rigid link: length l, CoM distance lc from its proximal joint, mass m, inertia I_z."""
 
-    length: PositiveFloat
+    length: Length
     com: Annotated[float, Field(ge=0)]
-    mass: PositiveFloat
-    inertia: Annotated[float, Field(ge=0)]
+    mass: Mass
+    inertia: Inertia
 
     @field_validator("length", "com")
     @classmethod
@@ -74,16 +84,16 @@ class LinkSpec(StrictModel):
 class ActuatorSpec(StrictModel):
     """A joint's motor as seen at the joint: |τ| ≤ stall_torque·(1 − |q̇|/no_load_speed)."""
 
-    stall_torque: PositiveFloat       # N·m at the joint
-    no_load_speed: PositiveFloat      # rad/s at the joint
+    stall_torque: Torque              # N·m at the joint
+    no_load_speed: Speed              # rad/s at the joint
 
 
 class JointLimits(StrictModel):
     """Limits of one joint: position interval [rad], speed bound [rad/s], torque bound [N·m]."""
 
     position: tuple[Angle, Angle]
-    velocity: PositiveFloat
-    torque: PositiveFloat
+    velocity: Speed
+    torque: Torque
 
     @model_validator(mode="after")
     def _ordered(self) -> JointLimits:
@@ -105,7 +115,7 @@ class ActuatedLinkSpec(LinkSpec):
 class FootSpec(StrictModel):
     """The two-piece foot: sole length (toe to heel), the sole part and the upright part."""
 
-    length: PositiveFloat
+    length: Length
     sole: LinkSpec
     upright: LinkSpec
 
@@ -115,7 +125,7 @@ class RobotSpec(StrictModel):
 
     name: str
     source: str = ""
-    gravity: PositiveFloat = 9.81
+    gravity: Gravity = 9.81
     foot: FootSpec
     links: tuple[ActuatedLinkSpec, ActuatedLinkSpec, ActuatedLinkSpec]
 
@@ -368,9 +378,9 @@ class LegModel:
     def _build_fixed_base(self) -> None:
         q, qd, qdd = ca.SX.sym("q", 3), ca.SX.sym("qd", 3), ca.SX.sym("qdd", 3)
         tau, phi = ca.SX.sym("tau", 3), ca.SX.sym("phi")
-        chain = _chain(self.spec, ca.SX.zeros(2), -phi - math.pi / 2, q)
+        chain = _chain(self.spec, ca.SX.zeros(2), sole_angle(phi), q)
         mech = _mechanics(self.spec, chain, q, qd)
-        foot, still = ca.vertcat(0, 0, -phi - math.pi / 2), ca.SX.zeros(3)
+        foot, still = ca.vertcat(0, 0, sole_angle(phi)), ca.SX.zeros(3)
         dynamics = _newton_euler(self.spec, foot, still, still, q, qd, qdd)
         torque, force, moment = dynamics.tau, dynamics.force, dynamics.moment
         mass_matrix = ca.jacobian(torque, qdd)            # τ is linear in q̈: exactly H(q)
@@ -378,8 +388,7 @@ class LegModel:
         unaccelerated = _newton_euler(self.spec, foot, still, still, q, qd, still)
         bias = unaccelerated.tau - at_rest.tau            # C(q, q̇)·q̇
         gravity_torque = at_rest.tau                      # G(q)
-        normal = force[0] * ca.cos(phi) - force[1] * ca.sin(phi)
-        tangential = force[0] * ca.sin(phi) + force[1] * ca.cos(phi)
+        normal, tangential = normal_tangential(force[0], force[1], phi)
         zmp_y = -moment * ca.cos(phi) / normal
 
         def fn(name, inputs, outputs, in_names, out_names):
@@ -493,7 +502,7 @@ class FloatingBase:
         bias = ca.vertcat(free.force, free.moment, free.tau)
         toe = Q[:2]
         heel = toe + spec.foot.length * ca.vertcat(ca.cos(Q[2]), ca.sin(Q[2]))
-        normal = ca.vertcat(ca.cos(phi), -ca.sin(phi))
+        normal = plane_normal(phi)
         self.inverse_dynamics = ca.Function("floating_inverse_dynamics", [Q, dQ, ddQ],
                                             [generalized], ["Q", "dQ", "ddQ"], ["forces"])
         self.mass_matrix = ca.Function("floating_mass_matrix", [Q], [mass_matrix], ["Q"], ["H"])

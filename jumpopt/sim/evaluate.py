@@ -12,6 +12,7 @@ import math
 import numpy as np
 
 from ..metrics import JointValues
+from ..plane import normal_tangential
 from ..result import PlanResult
 from .measures import Check, SimulationMeasures, SimulationTrace
 from .report import SimulationReport
@@ -36,9 +37,7 @@ def _events(t: np.ndarray, contact: np.ndarray, confirm: int) -> tuple[int | Non
 
 def _plane_components(force: np.ndarray, phi: float) -> tuple[np.ndarray, np.ndarray]:
     """(N, F_t) of S0 forces (n, 2): n = (cos φ, −sin φ), t = (sin φ, cos φ) (docs/model.md)."""
-    normal = force[:, 0] * math.cos(phi) - force[:, 1] * math.sin(phi)
-    tangential = force[:, 0] * math.sin(phi) + force[:, 1] * math.cos(phi)
-    return normal, tangential
+    return normal_tangential(force[:, 0], force[:, 1], phi)
 
 
 def _foot_motion(root: np.ndarray, foot_length: float, start: int, stop: int,
