@@ -312,3 +312,18 @@ def test_trapezoidal_and_hermite_simpson_agree_after_refinement(planner):
     ratio = hermite.metrics.max_abs_torque.to_array() / trapezoid.metrics.max_abs_torque.to_array()
     assert np.abs(ratio - 1).max() < 0.04
     assert hermite.solver["objective"] == pytest.approx(trapezoid.solver["objective"], rel=0.01)
+
+
+def test_a_plan_at_its_torque_limit_is_refined_until_the_verdict_holds(planner):
+    """A 1 N·m knee at π/18: on the uniform mesh the torque the motion needs exceeds the limit
+    by 0.12 % between two knots (the verdict's tolerance is 0.1 %); one split fixes it."""
+    from jumpopt.judge import plan_verdict
+
+    problem = optimized(1, **{"robot.links[1].limits.torque": 1.0})
+    result = planner.solve(problem)
+    assert result.success, result.message
+    first = result.details["refinement"]["rounds"][0]
+    assert first["checks"]["pushoff.motion_torque_limit.knee"]["worst_excess"] > 1e-3
+    assert plan_verdict(result).ok
+    single = planner.solve(with_overrides(problem, {"collocation.refine": False}))
+    assert not plan_verdict(single).ok

@@ -3,7 +3,8 @@
 :func:`measure` samples each stage's interpolant inside every interval and evaluates, with the
 shared metric code, what the NLP constrains only at its collocation points:
 
-* stance stages: each joint's torque, speed and position limit and the actuator's torque–speed
+* stance stages: each joint's torque (the plan's, and the inverse dynamics of the written
+  motion, which the verdict judges), speed and position limit and the actuator's torque–speed
   envelope; the ZMP margin and the friction ratio while the ground carries at least
   ``metrics.zmp_force_threshold`` of the weight; N ≥ 0;
 * the flight: the joint limits; toe and heel above the plane by the clearance, ramped as the
@@ -143,9 +144,14 @@ def _stance(report: MeshReport, problem: JumpProblem, model: LegModel, stage: St
     q, qd, qdd, tau = interpolant(residual_instants)
     needed = model.evaluate(q, qd, qdd, problem.tilt)["tau"]
     _, _, limits = _limits(problem)
+    # the torque the written motion needs (what the verdict judges) within the limit too
+    motion_torque = model.evaluate(samples.q, samples.qd, samples.qdd, problem.tilt)["tau"]
     for k, joint in enumerate(JOINTS):
         report.record(stage.name, f"dynamics.{joint}", np.abs(needed[:, k] - tau[:, k]) / limits[k],
                       residual_owners, settings.residual, "of the torque limit")
+        report.record(stage.name, f"motion_torque_limit.{joint}",
+                      (np.abs(motion_torque[:, k]) - limits[k]) / limits[k], owners,
+                      settings.relative, "of the limit")
 
 
 def _flight(report: MeshReport, problem: JumpProblem, model: LegModel, stage: Stage,
