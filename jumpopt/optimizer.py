@@ -400,11 +400,6 @@ def _needed(nlp: Transcription, problem: JumpProblem, family: str, x: np.ndarray
     return ", ".join(over) or f"{family} (close to every joint's limit)"
 
 
-def constraint_violations(nlp: Transcription, x: np.ndarray, params: np.ndarray) -> np.ndarray:
-    """How far each constraint of ``x`` lies outside its bounds, in physical units (0 if inside)."""
-    return nlp.violations(x, params)
-
-
 def _max_violation(nlp: Transcription, x: np.ndarray, params: np.ndarray, lbx: np.ndarray,
                    ubx: np.ndarray) -> tuple[float, str]:
     """The largest constraint or bound violation of ``x`` and where it is, in words."""
