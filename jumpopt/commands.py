@@ -56,3 +56,18 @@ def register(commands) -> None:
                            help="exit 1 when the page differs from what the code generates")
     reference.add_argument("--out", default=None, help="page to write (default docs/reference.md)")
     reference.set_defaults(run=_lazy("reference", "run"))
+
+    export = commands.add_parser(
+        "export-plan", help="write a result's plan on a controller's fixed-rate grid (CSV or JSON)",
+        description="Sample a result's plan at HZ from t = 0 to the end of its last phase: t, "
+        "phase, joint angles, rates and feed-forward torques from the plan's own interpolant, "
+        "with a header (robot, tilt, joint order, units, the PD gains `jumpopt simulate` uses).",
+        epilog="example:\n  jumpopt solve optimized:case01 --out out/opt01\n  jumpopt export-plan "
+        "out/opt01 --rate 1000 --out opt01_1kHz.csv", formatter_class=_EXAMPLES)
+    export.add_argument("result", help="result folder (trajectory.csv + summary.json)")
+    export.add_argument("--rate", type=float, required=True,
+                        help="controller rate HZ, 0 < HZ <= 100000 [Hz]")
+    export.add_argument("--out", required=True, help="file to write")
+    export.add_argument("--format", choices=("csv", "json"), default=None,
+                        help="csv (default; header as # lines) or json (default for a .json --out)")
+    export.set_defaults(run=_lazy("planexport", "run_export_plan"))

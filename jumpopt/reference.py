@@ -190,6 +190,15 @@ def comparison_rows() -> list[list[str]]:
     return rows
 
 
+def export_rows() -> list[list[str]]:
+    from .planexport import COLUMNS, UNITS
+
+    meanings = {"t": "time from the start of the push-off, k/rate", "phase": "pushoff, flight "
+                "or landing", "q": "joint angle", "qd": "joint rate", "tau": "feed-forward "
+                "joint torque (the plan's inverse dynamics)"}
+    return [[f"`{c}`", UNITS[c], meanings[c.split("_")[0] if "_" in c else c]] for c in COLUMNS]
+
+
 def markdown() -> str:
     """The text of docs/reference.md."""
     lines = [
@@ -250,6 +259,16 @@ def markdown() -> str:
         "`comparison.csv`).",
         "",
         *_table(["column", "unit", "meaning"], [[f"`{k}`", u, m] for k, u, m in SWEEP_DOCS]),
+        "",
+        "## `jumpopt export-plan` files",
+        "",
+        "The plan at a fixed rate from t = 0 to the end of its last phase (the last row at or "
+        "before it), from the plan's own interpolant; a header (CSV: `# key: value` lines; JSON: "
+        "`header`) names the robot and its fingerprint, the tilt [rad], the joint order, the "
+        "units, the rate, the phases' spans [s], the PD gains `jumpopt simulate` uses by default "
+        "and the plan's verdict.",
+        "",
+        *_table(["column", "unit", "meaning"], export_rows()),
         "",
     ]
     return "\n".join(lines)
