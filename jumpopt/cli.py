@@ -128,7 +128,10 @@ def _gains(text: str) -> float | list[float]:
 
 def _add_model_commands(commands) -> None:
     export = commands.add_parser(
-        "export-model", help="write the leg as MJCF (with its tilted ground) or URDF")
+        "export-model", help="write the leg as MJCF (with its tilted ground) or URDF",
+        epilog="examples:\n  jumpopt export-model --format mjcf --out leg.xml --tilt pi/18\n  "
+        "jumpopt export-model --format urdf --out leg.urdf   # reads back as robot: leg.urdf",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     export.add_argument("--robot", default="miyadaira2018",
                         help="robot file, URDF (.urdf), or a built-in robot name (default: "
                         "miyadaira2018)")
@@ -142,7 +145,9 @@ def _add_model_commands(commands) -> None:
 
     simulate = commands.add_parser(
         "simulate", help="play a result folder back in MuJoCo (needs jumpopt[sim]); exit 1 if a "
-                         "check fails")
+                         "check fails",
+        epilog="examples:\n  jumpopt simulate out/case01\n  jumpopt simulate out/case01 --friction "
+        "0.15 --out out/case01_mu015", formatter_class=argparse.RawDescriptionHelpFormatter)
     simulate.add_argument("result", help="result folder (trajectory.csv + summary.json)")
     simulate.add_argument("--out", help="folder for simulation.json, simulation_trace.csv and "
                                         "simulation.png (default: the result folder)")
@@ -191,20 +196,25 @@ def _compare(args: argparse.Namespace) -> int:
 
 
 def _plot(args: argparse.Namespace) -> int:
+    from .compare import COMPARISON_FILE, Comparison
     from .plots import write_figures
     from .result import PlanResult
 
     folders = [Path(f) for f in args.results]
     results = {}
     for folder in folders:
-        label = folder.resolve().name
-        if label in results:
-            label = str(folder)
-        results[label] = PlanResult.read(folder)
+        if (folder / COMPARISON_FILE).is_file():       # a comparison folder: all of its plans
+            plans = Comparison.read(folder).plans
+        else:
+            plans = {folder.resolve().name: PlanResult.read(folder)}
+        for label, result in plans.items():
+            results[label if label not in results else f"{folder}/{label}"] = result
     out = Path(args.out) if args.out else folders[0]
     written = write_figures(results, out, animation=not args.no_animation)
-    print(f"{len(written)} figure files written to {out}")
+    print(f"{len(written)} figure files of {len(results)} plans written to {out}")
     return EXIT_OK
+
+
 def _sweep(args: argparse.Namespace) -> int:
     from .sweep import run_sweep
 
@@ -236,13 +246,21 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"jumpopt {__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
 
-    solve = commands.add_parser("solve", help="plan one problem file and write its result folder")
+    solve = commands.add_parser(
+        "solve", help="plan one problem file and write its result folder (exit 3: it violates a "
+        "check)", description="Plan one problem, write trajectory.csv and summary.json (with the "
+        "plan's verdict), print ok only when every check holds.", epilog="examples:\n  jumpopt "
+        "solve paper:case01 --out out/case01\n  jumpopt solve my_jump.yaml --out out/mine "
+        "--verbose\n\n" + EXIT_CODES_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
     solve.add_argument("problem", help="problem YAML file, or a built-in name (jumpopt list)")
     solve.add_argument("--out", required=True, help="result folder to write")
     solve.add_argument("--verbose", action="store_true", help="show the NLP solver's output")
     solve.set_defaults(run=_solve)
 
-    reproduce = commands.add_parser("reproduce", help="reproduce the paper's Tables II-IV")
+    reproduce = commands.add_parser(
+        "reproduce", help="reproduce the paper's Tables II-IV",
+        epilog="example:\n  jumpopt reproduce --out results/paper_reproduction",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     reproduce.add_argument("--out", default="results/paper_reproduction",
                            help="folder for table2.csv, table3.csv, table4.csv and report.md")
     reproduce.set_defaults(run=_reproduce)
@@ -250,7 +268,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     comparison = commands.add_parser(
         "compare", help="plan one problem with the heuristic (with and without the y_CoM "
-        "adjustment) and the optimizer; judge them by one metric code; write tables and figures")
+        "adjustment) and the optimizer; judge them by one metric code; write tables and figures",
+        epilog="examples:\n  jumpopt compare problems/compare_flat.yaml --out out/flat\n  jumpopt "
+        "compare paper:case03 --out out/c3 --variant optimized_peak:method=collocation,"
+        "collocation.objective=peak_torque\n\n" + EXIT_CODES_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     comparison.add_argument("problem", help="problem YAML file or built-in name (the base of "
                             "every variant)")
     comparison.add_argument("--out", required=True, help="comparison folder to write")
@@ -271,14 +293,22 @@ def build_parser() -> argparse.ArgumentParser:
     comparison.add_argument("--no-figures", action="store_true", help="write the tables only")
     comparison.set_defaults(run=_compare)
 
-    plot = commands.add_parser("plot", help="draw the figures of result folders from their files")
-    plot.add_argument("results", nargs="+", help="result folders (several are overlaid)")
+    plot = commands.add_parser(
+        "plot", help="draw the figures of result or comparison folders from their files",
+        epilog="examples:\n  jumpopt plot out/case01\n  jumpopt plot out/flat --no-animation   "
+        "# a comparison folder: all its plans", formatter_class=argparse.RawDescriptionHelpFormatter)
+    plot.add_argument("results", nargs="+", help="result folders or comparison folders (several "
+                      "are overlaid)")
     plot.add_argument("--out", default=None, help="folder for the figures (default: the first "
                       "result folder)")
     plot.add_argument("--no-animation", action="store_true", help="skip the animated GIF")
     plot.set_defaults(run=_plot)
 
-    sweep = commands.add_parser("sweep", help="run a sweep file: many problems, several planners")
+    sweep = commands.add_parser(
+        "sweep", help="run a sweep file: many problems, several planners",
+        epilog="examples:\n  jumpopt sweep problems/sweeps/paper_tilt.yaml --out out/tilt "
+        "--workers 2\n  jumpopt sweep problems/sweeps/paper_tilt.yaml --out out/tilt   # again: "
+        "resumes", formatter_class=argparse.RawDescriptionHelpFormatter)
     sweep.add_argument("sweep", help="sweep YAML file")
     sweep.add_argument("--out", required=True,
                        help="output folder (run again into the same folder to resume)")

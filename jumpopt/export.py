@@ -1,6 +1,6 @@
 """The leg as a simulator model: MJCF (MuJoCo) and URDF text generated from a robot file.
 
-Frames. jumpopt's S0 (MODEL.md §1: toe at the origin, x vertical, y horizontal, angles about
+Frames. jumpopt's S0 (docs/model.md: toe at the origin, x vertical, y horizontal, angles about
 +z = x × y) is mapped into a z-up world: **jumpopt x → world Z, jumpopt y → world X**, so a point
 (x, y) sits at (X, Y, Z) = (y, 0, x) and jumpopt's +z is the world's +Y. A positive jumpopt angle is
 then a positive rotation about +Y, and a link at absolute angle a points along (sin a, 0, cos a),
@@ -21,7 +21,7 @@ out-of-plane principal moments are set equal to it: they do not enter planar mot
 turns about Y), and equal values satisfy MuJoCo's triangle inequality. Geoms carry no mass.
 
 MJCF only: a ground plane through the toe tilted by φ (normal (−sin φ, 0, cos φ), the same as
-MODEL.md's n = (cos φ, −sin φ)), friction μ on the plane and the sole, an elliptic friction cone,
+docs/model.md's n = (cos φ, −sin φ)), friction μ on the plane and the sole, an elliptic friction cone,
 the hinges driven by torque motors limited to the robot file's torque bounds, the position limits
 as joint ranges, and, with ``base: planar``, the foot free in the sagittal plane: a slide along the
 plane's tangent (heel → toe), a slide along its normal and a hinge about the toe (``foot_*``).

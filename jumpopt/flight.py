@@ -7,7 +7,7 @@ landing position follows from eqs. 37–38, and the ankle angle is corrected by 
 (eq. 39) so that the sole lands flat (with the sign that levels the foot: see ``Landing``).
 
 Three misprints of the paper are corrected here: eq. 36 lacks the t of the velocity term, the
-ground-height term of eq. 33 is **+tan φ**·(…) for θ1 = −φ − π/2 (both MODEL.md §2), and eq. 39's
+ground-height term of eq. 33 is **+tan φ**·(…) for θ1 = −φ − π/2 (both docs/model.md), and eq. 39's
 sign. β = ω·t_flight is a rotation in the sense of jumpopt's angles (L and ω about +z, the sense in
 which γ grows in eqs. 27–28 and the ankle moves back in eq. 37, as Table II's landing values need).
 Joints held, the body and the foot turn by +β, which tilts the sole toe-down by β (the paper's
@@ -39,8 +39,8 @@ class Landing:
     * ``flight_time`` = ``rise_time`` + ``fall_time`` (eqs. 30, 33, 34);
     * ``rotation``: β(t_flight) = ω·t_flight, the body's rotation in the air (eq. 28);
     * ``ankle_correction``: the change of θ3 that lands the sole flat, +β (eq. 39, whose printed
-      −β has the opposite sign in MODEL.md's convention: the body and foot pitch by +β in flight,
-      and θ1 = a3 − π/2 − θ3, so the foot turns back by +Δθ3; docs/full_jump.md);
+      −β has the opposite sign in jumpopt's convention, docs/model.md: the body and foot pitch by +β
+      in flight, and θ1 = a3 − π/2 − θ3, so the foot turns back by +Δθ3; docs/full_jump.md);
     * ``corrected_ankle_angle``: θ3(t_at) = θ3(t_to) + β;
     * ``toe_y``, ``heel_y``: the landed foot's extent; ``cog_y`` the CoG's projection at touchdown;
       ``stable``: the CoG lies between heel and toe; ``stability_margin``: its distance to the nearer;

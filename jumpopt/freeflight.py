@@ -11,7 +11,7 @@ heel reaches the inclined plane. Two joint motions:
   as one rigid body, which is the paper's assumption (rotation at ω = L/I' about the ballistic CoM).
 * ``eq39``: as ``locked``, then the ankle turns by the correction of eq. 39 along a smooth
   quintic (zero rate and acceleration at both ends) over the paper's estimated flight time, and
-  holds. The correction is Δθ3 = +β, the sign that levels the foot in MODEL.md's convention
+  holds. The correction is Δθ3 = +β, the sign that levels the foot in jumpopt's convention (docs/model.md)
   (the body, and the foot with it, pitches by +β in flight; θ1 = a3 − π/2 − θ3, so the foot
   turns back when θ3 grows).
   Eq. 39 prints θ3(t_at) = θ3(t_to) − β; flown as printed (``eq39_printed``), it doubles the

@@ -1,4 +1,4 @@
-"""The paper's heuristic push-off planner (Miyadaira et al. 2018, §III; MODEL.md §2).
+"""The paper's heuristic push-off planner (Miyadaira et al. 2018, §III; docs/model.md).
 
 1. Postures (eqs. 8–9): θ4 = −θ5 always; the ankle angle θ3 puts the CoM at the requested
    horizontal position y_CoM, at the initial hip angle θ5(t0) and at the take-off hip angle.
@@ -226,7 +226,7 @@ class HeuristicPlan:
         return q, qd, qdd
 
     def sampled_states(self, count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The paper's sampling (MODEL.md §3): ``count`` instants, backward differences."""
+        """The paper's sampling (docs/model.md): ``count`` instants, backward differences."""
         t = np.linspace(0.0, self.takeoff_time, count)
         q = self.joint_angles(t)
         step = t[1] - t[0]

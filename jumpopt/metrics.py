@@ -25,7 +25,7 @@ from .problem import MetricSettings
 from .robot import JOINTS, LegModel
 from .trajectory import Trajectory
 
-#: The paper's stability margin is read at the last of its 30 samples before take-off (MODEL.md §3).
+#: The paper's stability margin is read at the last of its 30 samples before take-off (docs/model.md).
 PAPER_MARGIN_FRACTION = 1.0 - 1.0 / 29.0
 #: Uniform instants of the dense grid on which :func:`evaluate_dense` judges a plan (0.1 ms apart
 #: for the paper's 0.21 s push-off); the plan's own samples are added to them.
@@ -61,7 +61,7 @@ class Metrics:
       support interval (eq. 25) over the samples whose normal force is at least
       ``zmp_force_threshold``·M·g; negative when the ZMP leaves the sole;
     * ``zmp_margin_paper`` [m]: the ZMP's distance from the toe at t = t_to·(1 − 1/29), the value
-      the paper's Table II prints (MODEL.md §3);
+      the paper's Table II prints (docs/model.md);
     * ``peak_torque`` / ``peak_velocity`` / ``peak_acceleration``: per joint, the signed extremum on
       the side of the printed sign of Tables III–IV: the side of the signal's time average (the
       paper's θ̈4 max is the accelerating peak, not the take-off dip);
@@ -176,7 +176,7 @@ def zmp_exit(trajectory: Trajectory, heel_y: float, toe_y: float,
 
 
 def paper_margin(trajectory: Trajectory, probe: Trajectory | None = None) -> float:
-    """The ZMP's distance from the toe at t_to·(1 − 1/29), as Table II prints it (MODEL.md §3).
+    """The ZMP's distance from the toe at t_to·(1 − 1/29), as Table II prints it (docs/model.md).
 
     ``probe`` is the trajectory evaluated at exactly that instant, when the planner can give it;
     otherwise the ZMP is interpolated between the samples that bracket it (exact when a sample

@@ -9,7 +9,7 @@ and only when a figure is made.
 
 The curves are the plans' motion on the dense grid the metrics are judged on
 (:func:`jumpopt.judge.dense_motion`); plans sampled in the paper's mode are drawn at their samples.
-Axes: time in ms; positions in mm, horizontal y (from the toe) against height x, as MODEL.md.
+Axes: time in ms; positions in mm, horizontal y (from the toe) against height x, as docs/model.md.
 """
 
 from __future__ import annotations

@@ -33,7 +33,7 @@ from .robot import RobotSpec
 from .urdf import load_leg
 from .validation import Angle, StrictModel, check_tilt, load_yaml_mapping, validate
 
-#: Paper sampling (MODEL.md §3): Tables III–IV come from 30 samples with backward differences.
+#: Paper sampling (docs/model.md): Tables III–IV come from 30 samples with backward differences.
 PAPER_SAMPLES = 30
 #: Default number of samples of the exact evaluation.
 EXACT_SAMPLES = 201
@@ -172,7 +172,7 @@ class LandingSettings(StrictModel):
 class JumpProblem(StrictModel):
     """A squat-jump problem (Miyadaira et al. 2018, Table II and §III).
 
-    Frames and conventions follow MODEL.md: S0 at the toe, x up, y horizontal.
+    Frames and conventions follow docs/model.md: S0 at the toe, x up, y horizontal.
 
     * ``tilt`` φ [rad]: the plane's tilt; θ1 = −φ − π/2, so for φ > 0 the heel is below the toe.
     * ``takeoff_velocity`` [m/s]: vertical CoM speed at take-off, v_CoM(t_to) > 0.

@@ -4,7 +4,7 @@ This module is the one place that owns the leg's geometry and dynamics. Both pla
 code and the exporters use the CasADi functions of :class:`LegModel`; nothing else writes a
 kinematic or dynamic equation.
 
-Conventions (``../shared/MODEL.md`` §1, Miyadaira et al. 2018, Fig. 1):
+Conventions (docs/model.md; Miyadaira et al. 2018, Fig. 1):
 
 * planar, sagittal; frame S0 at the **toe tip**; **x vertical (up), y horizontal**; gravity −g·e_x;
 * a serial chain of five links: the foot (sole part, link 1, and upright part, link 2, both fixed

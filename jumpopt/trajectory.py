@@ -1,6 +1,6 @@
 """The sampled trajectory of a plan and its CSV layout.
 
-Arrays (n samples, SI, frame S0 of MODEL.md: x up, y horizontal, origin at the toe):
+Arrays (n samples, SI, frame S0 of docs/model.md: x up, y horizontal, origin at the toe):
 
 ==================  =======  =====================================================================
 field               shape    meaning

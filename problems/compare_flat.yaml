@@ -1,4 +1,4 @@
-# The comparison of issue 4 on flat ground: the paper's jump (Table II, case 3) planned by the
+# The comparison on flat ground: the paper's jump (Table II, case 3) planned by the
 # heuristic without and with the y_CoM adjustment (identical when flat) and by the optimizer.
 #   jumpopt compare problems/compare_flat.yaml --out results/compare/flat \
 #       --variant optimized_peak:method=collocation,collocation.objective=peak_torque

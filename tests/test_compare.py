@@ -200,6 +200,10 @@ def test_cli_compare_and_plot(tmp_path, capsys):
         "ankle 0.5440" in out
     assert "jumpopt: heuristic_adjusted: violates: the ZMP lies" in err
     assert (tmp_path / "c" / "comparison.md").is_file()
+    code = main(["plot", str(tmp_path / "c"), "--no-animation"])        # a comparison folder
+    out, _ = capsys.readouterr()
+    assert code == 0 and "figure files of 2 plans written to" in out
+    assert (tmp_path / "c" / "overview.png").is_file()
     code = main(["compare", problem, "--out", str(tmp_path / "x"), "--variants", "nope"])
     _, err = capsys.readouterr()
     assert code == 2 and "variants: unknown variant(s) ['nope']" in err

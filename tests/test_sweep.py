@@ -486,3 +486,24 @@ def test_feasible_is_the_verdict(tmp_path):
     assert optimized.outcome == "ok" and optimized.feasible
     rows = {r["variant"]: r for r in table(tmp_path / "out")}
     assert rows["heuristic"]["feasible"] == "False" and rows["heuristic"]["verdict.ok"] == "False"
+
+
+def test_a_bare_number_step_between_angle_endpoints_is_refused():
+    data = sweep_data([{"field": "tilt", "values": {"start": "-10 deg", "stop": "10 deg",
+                                                    "step": 1}}])
+    with pytest.raises(ProblemError, match=r"axes\[0\]\.values\.step: 1 is a bare number, so "
+                       r"radians, while start '-10 deg' and stop '10 deg' are written as angles: "
+                       r"write the step as an angle too, e.g. '1 deg'"):
+        sweep_from_data(data, "steps.yaml")
+    fine = sweep_from_data(sweep_data([{"field": "tilt", "values": {
+        "start": "-10 deg", "stop": "10 deg", "step": "5 deg"}}]), "steps.yaml")
+    assert len(fine.axes[0].values) == 5
+
+
+def test_one_value_axes_draw_their_figures(tmp_path):
+    data = sweep_data([{"field": "tilt", "values": [0.1]},
+                       {"field": "takeoff_velocity", "values": [0.5]}], variants=["heuristic"])
+    result = run_sweep(sweep_from_data(data, "one.yaml"), tmp_path / "out", executor="serial")
+    assert result.complete
+    assert sorted(p.name for p in (tmp_path / "out" / "figures").iterdir()) == [
+        "feasibility.png", "margin_momentum.png", "peak_torque.png"]

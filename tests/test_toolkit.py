@@ -84,3 +84,41 @@ def test_an_unknown_key_points_to_the_reference(tmp_path, capsys):
     code, _, err = run(["validate", str(path)], capsys)
     assert code == 2 and "tilte: unknown key (check its spelling; every field is listed in " \
         "docs/reference.md)" in err
+
+
+def test_every_command_has_an_example_and_help_names_the_exit_codes(capsys):
+    import argparse
+
+    from jumpopt.cli import build_parser
+
+    parser = build_parser()
+    (commands,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    for name, sub in commands.choices.items():
+        assert "example" in (sub.epilog or ""), name
+    text = parser.format_help()
+    assert "3  planned, but a plan violates a check" in text and "0  ok:" in text
+
+
+def test_the_readme_test_command_prints_the_pytest_summary():
+    """pyproject's addopts must not add a -q to the README's -q (two -q hide "N passed")."""
+    import tomllib
+
+    from conftest import REPO
+
+    options = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["pytest"]["ini_options"]
+    assert "-q" not in str(options.get("addopts", ""))
+    assert "python -m pytest -q" in (REPO / "README.md").read_text()
+
+
+def test_the_docs_are_self_contained():
+    """No page cites files a reader of the repository does not have, nor the project's issues."""
+    import re
+
+    from conftest import REPO
+
+    pages = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
+    for page in pages:
+        text = page.read_text(encoding="utf-8")
+        for pattern in (r"MODEL\.md", r"\.\./shared", r"\b[Ii]ssue \d", r"\bthe foundation\b",
+                        r"push-off plans only"):
+            assert not re.search(pattern, text), (page.name, pattern)

@@ -243,6 +243,11 @@ def range_values(spec: dict[str, Any], angle: bool, where: str) -> list[Any]:
         if num < 1:
             raise ProblemError(f"{where}.num: the axis is empty: num must be at least 1, got {num}")
         return np.linspace(start, stop, num).tolist() if num > 1 else [start]
+    if angle and isinstance(spec["step"], int | float) and not isinstance(spec["step"], bool) \
+            and any(isinstance(spec[key], str) for key in ("start", "stop")):
+        raise ProblemError(f"{where}.step: {spec['step']!r} is a bare number, so radians, while "
+                           f"start {spec['start']!r} and stop {spec['stop']!r} are written as "
+                           f"angles: write the step as an angle too, e.g. '{spec['step']} deg'")
     step = _range_number(spec["step"], angle, f"{where}.step")
     if step == 0 or (stop - start) * step < 0:
         raise ProblemError(f"{where}.step: the axis is empty: step {step!r} does not lead from "

@@ -1,4 +1,4 @@
-# The whole jump (issue 6): the paper's jump (v_to = 0.5 m/s, hip pi/2 -> pi/4, y_CoM = -0.05 m)
+# The whole jump: the paper's jump (v_to = 0.5 m/s, hip pi/2 -> pi/4, y_CoM = -0.05 m)
 # at tilt 0, with its flight. The heuristic flies its take-off freely (the ankle levelled as
 # eq. 39 intends); the optimizer plans push-off, flight and landing together. Regenerate with
 #   jumpopt compare problems/full_jump/flat.yaml --out results/full_jump/flat \

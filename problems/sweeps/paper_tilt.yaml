@@ -10,6 +10,6 @@ base:
   final_hip_angle: pi/4                 # theta5(t_to)
   com_y: -0.05                          # y_CoM [m], from the toe
 axes:
-  - field: tilt                         # phi [rad]; theta1 = -phi - pi/2 (MODEL.md §1)
+  - field: tilt                         # phi [rad]; theta1 = -phi - pi/2 (docs/model.md)
     values: {start: -pi/18, stop: pi/18, num: 41}
 variants: [heuristic, heuristic_adjusted, optimized]

@@ -2,7 +2,7 @@
 name: case05
 method: heuristic
 robot: ../robots/miyadaira2018.yaml   # Table I (problems/robots/)
-tilt: -pi/18   # phi [rad]; theta1 = -phi - pi/2 (MODEL.md §1)
+tilt: -pi/18   # phi [rad]; theta1 = -phi - pi/2 (docs/model.md)
 takeoff_velocity: 0.5         # v_CoM(t_to) [m/s], vertical
 initial_hip_angle: pi/2       # theta5(t0); theta4 = -theta5
 final_hip_angle: pi/4         # theta5(t_to)

@@ -11,7 +11,7 @@ source: "Miyadaira et al., IEEE Latin America Transactions 16(1), 2018, Table I"
 gravity: 9.81
 foot:
   length: 0.134           # l_foot: toe to heel along the sole
-  sole:                   # link 1: toe -> under the ankle, at theta1 = -phi - pi/2 (MODEL.md §1)
+  sole:                   # link 1: toe -> under the ankle, at theta1 = -phi - pi/2 (docs/model.md)
     length: 0.084
     com: 0.068
     mass: 0.105
