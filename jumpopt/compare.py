@@ -12,10 +12,12 @@ folder::
     plans/NAME/       each plan's result folder (its own samples, its judged metrics)
     *.png, *.pdf, jump.gif   the figures of jumpopt.plots
 
-The gain of a plan over the baseline is, for a metric where less is better, (|b| − |p|)/|b|, and
-where more is better (margins), (p − b)/|b|: positive always means better. It is undefined (NaN)
-when the baseline is a numerical zero (:attr:`MetricColumn.zero`; e.g. the friction ratio a
-heuristic needs on flat ground, 0 up to 3e-9).
+The gain of a plan over the baseline is, for a metric where less is better, (|b| − |p|)/|b| (a
+fraction, compared by magnitude), and where more is better (the margins, signed quantities whose
+ratio means nothing when the baseline is near zero or negative), the difference p − b in the
+metric's own unit (SI): positive always means better. A relative gain is undefined (NaN) when the
+baseline is a numerical zero (:attr:`MetricColumn.zero`; e.g. the friction ratio a heuristic needs
+on flat ground, 0 up to 3e-9).
 """
 
 from __future__ import annotations
@@ -64,14 +66,15 @@ class MetricColumn:
     zero: float = 1e-12
 
     def gain(self, value: float, baseline: float) -> float:
-        """Relative gain of ``value`` over ``baseline`` (positive: better); NaN when undefined."""
+        """Gain of ``value`` over ``baseline`` (positive: better; see the module docstring):
+        relative for ``lower``, the difference [SI] for ``higher``; NaN when undefined."""
         if self.better is None or not (math.isfinite(value) and math.isfinite(baseline)):
             return math.nan
+        if self.better == "higher":
+            return value - baseline
         if abs(baseline) <= self.zero:
             return 0.0 if abs(value) <= self.zero else math.nan
-        if self.better == "lower":
-            return (abs(baseline) - abs(value)) / abs(baseline)
-        return (value - baseline) / abs(baseline)
+        return (abs(baseline) - abs(value)) / abs(baseline)
 
 
 _DEG = 180.0 / math.pi
@@ -315,8 +318,13 @@ def _number(value: Any, column: MetricColumn) -> str:
     return f"{float(value) * column.scale:.{column.digits}f}"
 
 
-def _percent(value: float) -> str:
-    return "—" if not math.isfinite(value) else f"{100 * value:+.1f} %"
+def _gain_text(value: float, column: MetricColumn) -> str:
+    """A relative gain in %, or a margin's difference in its column's unit."""
+    if not math.isfinite(value):
+        return "—"
+    if column.better == "higher":
+        return f"{value * column.scale:+.{column.digits}f} {column.unit}"
+    return f"{100 * value:+.1f} %"
 
 
 def _plan_status(result: PlanResult) -> str:
@@ -353,8 +361,8 @@ def _markdown(comparison: Comparison) -> str:
         f"({comparison.dense_samples} uniform instants, plus the plan's own samples and the instants "
         f"where the normal force crosses {threshold:g}·M·g), from its saved samples alone. The ZMP "
         f"margin is taken while N ≥ {threshold:g}·M·g; negative means the ZMP leaves the sole. "
-        f"Gains are relative to `{base}`; positive is better (less torque, work, speed, friction, "
-        "momentum and tilt; more margin).",
+        f"Gains are over `{base}`; positive is better: relative (in %) for less torque, work, "
+        "speed, friction, momentum and tilt, and the difference in mm for the margins.",
         "",
         "A plan's verdict is ok only when every check holds on its own dense motion: joint "
         "torque, speed and position limits, the actuator envelope, friction, the ZMP on the sole "
@@ -378,7 +386,7 @@ def _markdown(comparison: Comparison) -> str:
         cells = [column.label.replace("|", "\\|"), column.unit, _number(rows[base][column.key], column)]
         for name in others:
             cells.append(_number(rows[name][column.key], column))
-            cells.append(_percent(gains[name].get(column.key, math.nan)))
+            cells.append(_gain_text(gains[name].get(column.key, math.nan), column))
         lines.append("| " + " | ".join(cells) + " |")
     stable = ["landing stable (CoG over the landed foot)", "",
               _yes(rows[base]["landing_stable"])]

@@ -118,6 +118,19 @@ def _ms(t: np.ndarray) -> np.ndarray:
     return 1e3 * np.asarray(t)
 
 
+def _limit_lines(axes: Axes, plan: PlottedPlan, quantity: str, k: int) -> None:
+    """The robot's limit of joint ``k`` on ``quantity`` (q: the position interval; qd, tau: ±
+    the bound) as dashed lines labelled "limit"."""
+    limits = plan.result.problem.robot.links[k].limits
+    values = {"q": limits.position, "qd": (-limits.velocity, limits.velocity),
+              "tau": (-limits.torque, limits.torque)}.get(quantity)
+    if values is None:
+        return
+    for n, value in enumerate(values):
+        axes.axhline(value, color="0.35", linestyle=(0, (4, 3)), linewidth=0.9,
+                     label="joint limit" if n == 0 else None)
+
+
 def _takeoff_marks(axes: Axes, plans: Sequence[PlottedPlan]) -> None:
     for plan in plans:
         axes.axvline(_ms(plan.motion.t[-1]), color=plan.color, linewidth=0.6, linestyle=":")
@@ -139,8 +152,9 @@ def joint_figure(plans: Sequence[PlottedPlan], quantity: str) -> Figure:
         axes[k].set_ylabel(f"{prefix}{_JOINT_SYMBOLS[joint]} [{unit}]")
         axes[k].grid(alpha=0.3)
         _takeoff_marks(axes[k], plans)
+        _limit_lines(axes[k], plans[0], quantity, k)
     axes[0].legend(fontsize=8)
-    figure.suptitle(title)
+    figure.suptitle(title + (" (dashed: the robot's joint limits)" if quantity != "qdd" else ""))
     return figure
 
 
@@ -154,18 +168,32 @@ def _zmp_panel(axes: Axes, plans: Sequence[PlottedPlan]) -> None:
         axes.axhspan(low, high, facecolor="none", edgecolor="0.6", hatch="///", linewidth=0)
     axes.axhline(toe, color="0.4", linewidth=0.8)
     axes.axhline(heel, color="0.4", linewidth=0.8)
+    low, high = heel - 40.0, toe + 40.0
+    clipped_any = False
     for plan in plans:
         motion, metrics = plan.motion, plan.result.metrics
         threshold = metrics.zmp_force_threshold * plan.weight
         loaded = motion.grf_normal >= threshold
         shown = motion.grf_normal >= 0.02 * plan.weight
-        axes.plot(_ms(motion.t), np.where(shown, 1e3 * motion.zmp_y, np.nan),
-                  color=plan.color, linestyle=plan.style,
+        zmp = np.where(shown, 1e3 * motion.zmp_y, np.nan)
+        outside = shown & ((zmp > high) | (zmp < low))
+        axes.plot(_ms(motion.t), np.clip(zmp, low, high), color=plan.color,
+                  linestyle=plan.style,
                   label=f"{plan.label} (margin {1e3 * metrics.zmp_margin:+.1f} mm)")
+        if outside.any():             # off the scale: clipped to its edge, marked where it leaves
+            clipped_any = True
+            first = np.flatnonzero(outside)[0]
+            edge = high if zmp[first] > high else low
+            axes.plot(_ms(motion.t[first]), edge, marker="^" if edge == high else "v",
+                      color=plan.color, markersize=8, linestyle="none")
         if loaded.any():
             last = np.flatnonzero(loaded)[-1]
-            axes.plot(_ms(motion.t[last]), 1e3 * motion.zmp_y[last], marker="x", color=plan.color)
-    axes.set_ylim(heel - 40.0, toe + 40.0)
+            axes.plot(_ms(motion.t[last]), np.clip(1e3 * motion.zmp_y[last], low, high),
+                      marker="x", color=plan.color)
+    axes.set_ylim(low - 5.0, high + 5.0)
+    if clipped_any:
+        axes.text(0.01, 0.98, "▲▼: off the scale from here on (clipped)", va="top",
+                  transform=axes.transAxes, fontsize=7)
     axes.set_ylabel("y_ZMP [mm]")
     axes.set_title(f"ZMP (× : N falls to {plans[0].result.metrics.zmp_force_threshold:g}·M·g; "
                    f"hatched: {band:g} mm margin band)", fontsize=9)
@@ -240,7 +268,9 @@ def overview_figure(plans: Sequence[PlottedPlan]) -> Figure:
             peak = getattr(plan.result.metrics.max_abs_torque, joint)
             axes[0, k].plot(_ms(plan.motion.t), plan.motion.tau[:, k], color=plan.color,
                             linestyle=plan.style, label=f"{plan.label} (peak |τ| {peak:.3f})")
-        axes[0, k].set_title(f"torque, {joint} ({_JOINT_SYMBOLS[joint]})", fontsize=10)
+        _limit_lines(axes[0, k], plans[0], "tau", k)
+        axes[0, k].set_title(f"torque, {joint} ({_JOINT_SYMBOLS[joint]}; dashed: limit)",
+                             fontsize=10)
         axes[0, k].set_ylabel("τ [N·m]")
         axes[0, k].legend(fontsize=7)
         axes[0, k].grid(alpha=0.3)
@@ -406,9 +436,13 @@ def _jump_frames(plan: PlottedPlan, frame_step: float) -> list[tuple[np.ndarray,
 
 
 def write_animation(plans: Sequence[PlottedPlan], target: str | Path, frame_step: float = 0.008,
-                    fps: int = 20, dpi: int = 72) -> Path:
+                    fps: int = 20, dpi: int = 100) -> Path:
     """An animated GIF of the whole jump, one panel per plan (push-off, then the paper's flight
-    estimate with the ankle correction), written atomically with matplotlib's Pillow writer."""
+    estimate with the ankle correction), written atomically with matplotlib's Pillow writer.
+
+    Each frame advances the plan by ``frame_step`` [s] and the GIF shows ``fps`` frames a second,
+    so it plays 1/(frame_step·fps) times slower than the jump (6.25× by default); the figure says so.
+    """
     from matplotlib.animation import PillowWriter
 
     frames = [_jump_frames(plan, frame_step) for plan in plans]
@@ -423,17 +457,21 @@ def write_animation(plans: Sequence[PlottedPlan], target: str | Path, frame_step
         (links,) = ax.plot([], [], color=plan.color, linewidth=2.0, marker="o", markersize=3)
         (sole,) = ax.plot([], [], color=plan.color, linewidth=2.5)
         (com,) = ax.plot([], [], "o", color="k", markersize=5)
-        clock = ax.text(0.02, 0.95, "", transform=ax.transAxes, fontsize=8)
+        clock = ax.text(0.02, 0.95, "", transform=ax.transAxes, fontsize=11)
         ax.set_xlim(1e3 * low, 1e3 * high)
         ax.set_ylim(1e3 * (min(points[0].min(), low * math.tan(plan.phi)) - 0.02),
                     1e3 * (points[0].max() + 0.03))
         ax.set_aspect("equal")
-        ax.set_title(plan.label, fontsize=9)
+        ax.set_title(plan.label, fontsize=12)
         ax.set_axis_off()                                # no ticks to redraw in every frame
         top = ax.get_ylim()[1]
         ax.plot([1e3 * high - 60.0, 1e3 * high - 10.0], [top - 40.0] * 2, color="k", linewidth=2.0)
-        ax.text(1e3 * high - 35.0, top - 35.0, "50 mm", ha="center", fontsize=7)
+        ax.text(1e3 * high - 35.0, top - 35.0, "50 mm", ha="center", fontsize=10)
         artists.append((links, sole, com, clock))
+    slowdown = 1.0 / (frame_step * fps)
+    figure.text(0.5, 0.02, f"slow motion: {slowdown:.3g}× slower than the jump "
+                f"({1e3 * frame_step:g} ms of the plan per frame, {fps} frames/s)", ha="center",
+                fontsize=10)
     total = max(len(f) for f in frames)
     target = Path(target)
     with atomic_path(target, suffix=".gif") as temporary:

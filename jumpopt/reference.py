@@ -184,9 +184,10 @@ def comparison_rows() -> list[list[str]]:
             ["every scalar of summary.json", "as above", "nested names joined with `.` "
              "(`peak_torque.ankle`, `landing.ankle_y`, `verdict.ok`, `solver.iterations`); "
              "the problem and details left out"]]
-    rows += [[f"`gain.{c.key}`", "1", f"gain of {c.label} over the baseline, "
-              f"{'(|b| − |p|)/|b|' if c.better == 'lower' else '(p − b)/|b|'}: positive is better"]
-             for c in HEADLINE if c.better is not None]
+    rows += [[f"`gain.{c.key}`", "1" if c.better == "lower" else "SI (m)",
+              f"gain of {c.label} over the baseline, "
+              f"{'(|b| − |p|)/|b|' if c.better == 'lower' else 'the difference p − b'}: positive "
+              "is better"] for c in HEADLINE if c.better is not None]
     return rows
 
 

@@ -106,7 +106,7 @@ def test_the_optimizer_gains_where_the_answer_is_known(with_optimizer):
     optimized = with_optimizer.result("optimized").metrics
     assert gains["optimized"]["momentum_takeoff"] == pytest.approx(1.0, abs=1e-6)
     assert gains["optimized"]["flight_rotation"] == pytest.approx(1.0, abs=1e-6)
-    assert optimized.zmp_margin > 0.0 > heuristic.zmp_margin and gains["optimized"]["zmp_margin"] > 1
+    assert optimized.zmp_margin > 0.0 > heuristic.zmp_margin and gains["optimized"]["zmp_margin"] > 0.05
     # the one verdict: the optimizer's plans keep every check between their knots, the paper's not
     assert with_optimizer.result("optimized").verdict.ok
     assert [v.check for v in with_optimizer.result("heuristic").verdict.violations] == ["zmp"]
@@ -130,7 +130,9 @@ def test_gain_directions():
     lower = next(c for c in HEADLINE if c.key == "max_abs_torque.ankle")
     higher = next(c for c in HEADLINE if c.key == "zmp_margin")
     assert lower.gain(0.5, 1.0) == 0.5 and lower.gain(-1.5, -1.0) == -0.5
-    assert higher.gain(0.01, -0.005) == pytest.approx(3.0) and higher.gain(-0.01, -0.005) == -1.0
+    # a margin's gain is its difference (a ratio of signed margins near zero means nothing)
+    assert higher.gain(0.01, -0.005) == pytest.approx(0.015) and higher.gain(-0.01, -0.005) == \
+        pytest.approx(-0.005)
     assert math.isnan(lower.gain(1.0, 0.0)) and lower.gain(0.0, 0.0) == 0.0
     friction = next(c for c in HEADLINE if c.key == "friction_ratio_max")
     assert math.isnan(friction.gain(0.1, 3e-9))             # flat ground: the heuristic needs none

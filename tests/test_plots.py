@@ -105,3 +105,19 @@ def test_figures_use_the_agg_canvas_outside_pyplot(plans):
     figure = plots.joint_figure(plans, "tau")
     assert isinstance(figure.canvas, FigureCanvasAgg)
     assert len(figure.axes) == 3 and all(len(ax.lines) >= len(plans) for ax in figure.axes)
+
+
+def test_joint_limits_are_drawn_and_an_off_scale_zmp_is_clipped(plans):
+    torque = plots.joint_figure(plans, "tau")
+    limit = plans[0].result.problem.robot.links[1].limits.torque
+    levels = {tuple(line.get_ydata()) for line in torque.axes[1].get_lines()}
+    assert (limit, limit) in levels and (-limit, -limit) in levels
+    heuristic = [p for p in plans if p.result.method == "heuristic"]
+    figure = plots.zmp_momentum_figure(heuristic)
+    top = figure.axes[0]
+    high = top.get_ylim()[1]
+    for line in top.get_lines():            # nothing drawn beyond the axis, the exit marked
+        ydata = [y for y in line.get_ydata() if y == y]
+        assert not ydata or max(ydata) <= high
+    assert any(line.get_marker() == "^" for line in top.get_lines())
+    assert any("off the scale" in text.get_text() for text in top.texts)

@@ -72,7 +72,7 @@ def test_the_reference_page_is_generated_and_up_to_date(capsys):
     assert PAGE.read_text(encoding="utf-8") == text, "run `python -m jumpopt.reference`"
     assert "(undocumented)" not in text
     for needle in ("`robot.links[knee].limits.torque`", "| `flight.duration.min` | float | s | 0.02",
-                   "| `tau_knee` | N·m |", "| `verdict.ok` |", "| `gain.zmp_margin` | 1 |",
+                   "| `tau_knee` | N·m |", "| `verdict.ok` |", "| `gain.zmp_margin` | SI (m) |",
                    "| `feasible` |"):
         assert needle in text, needle
     assert main(["reference", "--check"]) == 0
