@@ -4,24 +4,27 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 J="python -m jumpopt"
+# exit 3 means planned, but a plan violates a check of its verdict (the paper's heuristic plans
+# do: their ZMP leaves the sole); the results are written all the same
+ok3() { "$@" || { code=$?; [ "$code" -eq 3 ] || exit "$code"; }; }
 
 # Tables II-IV of the paper (docs/reproduction.md)
 $J reproduce --out results/paper_reproduction
 
 # The optimizer on the paper's ten cases (docs/optimizer.md)
 for c in 01 02 03 04 05 06 07 08 09 10; do
-  $J solve problems/optimized/case$c.yaml --out results/optimized/case$c > /dev/null
+  ok3 $J solve problems/optimized/case$c.yaml --out results/optimized/case$c > /dev/null
 done
 
 # Heuristic against optimizer, with MuJoCo's verdicts (docs/comparison.md)
 for p in flat tilt_10deg; do
-  $J compare problems/compare_$p.yaml --out results/compare/$p \
+  ok3 $J compare problems/compare_$p.yaml --out results/compare/$p \
     --variant optimized_peak:method=collocation,collocation.objective=peak_torque
 done
 
 # The whole jump: push-off, flight and landing (docs/full_jump.md)
 for p in flat tilt_plus10deg tilt_minus10deg; do
-  $J compare problems/full_jump/$p.yaml --out results/full_jump/$p --variants heuristic \
+  ok3 $J compare problems/full_jump/$p.yaml --out results/full_jump/$p --variants heuristic \
     --variant "optimized:method=collocation,phases=[pushoff,flight,landing]"
 done
 
@@ -33,8 +36,8 @@ done
 # MuJoCo (docs/simulation.md)
 R=results/simulation
 for c in case01 case03; do
-  $J solve problems/paper/$c.yaml --out $R/${c}_heuristic > /dev/null
-  $J solve problems/optimized/$c.yaml --out $R/${c}_optimized > /dev/null
+  ok3 $J solve problems/paper/$c.yaml --out $R/${c}_heuristic > /dev/null
+  ok3 $J solve problems/optimized/$c.yaml --out $R/${c}_optimized > /dev/null
   $J simulate $R/${c}_heuristic || true      # exits 1 when a check fails: the verdicts are data
   $J simulate $R/${c}_optimized || true
 done
