@@ -183,7 +183,9 @@ def _robustness(args: argparse.Namespace) -> int:
 def _add_robustness_command(commands) -> None:
     robustness = commands.add_parser(
         "robustness", help="play a result folder N times in MuJoCo under drawn model and ground "
-                           "errors (needs jumpopt[sim]); success rate with its 95 %% interval")
+                           "errors (needs jumpopt[sim]); success rate with its 95 %% interval",
+        epilog="example:\n  jumpopt robustness out/case01 --runs 50 --out out/case01_robust",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     robustness.add_argument("result", help="result folder (trajectory.csv + summary.json)")
     robustness.add_argument("--runs", type=int, required=True, help="number of runs (≥ 1)")
     robustness.add_argument("--out", required=True,
