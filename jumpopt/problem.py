@@ -85,6 +85,33 @@ class DurationBounds(StrictModel):
         return self
 
 
+class RefineSettings(StrictModel):
+    """Adaptive mesh refinement of the optimizer (``collocation.refine``; ``false`` turns it off).
+
+    After each solve every path constraint is measured between the knots
+    (``samples_per_interval`` instants inside each interval) and the dynamics residual at the
+    quarter points of each interval; intervals where a check fails by more than its tolerance are
+    split in half and the NLP re-solved from the previous solution, up to ``max_rounds`` times and
+    ``max_knots`` knots per stage. Tolerances: ``distance`` [m] for the ZMP margin and the flight
+    clearance; ``relative`` (a fraction) for torque, speed, position and actuator limits and the
+    friction ratio; ``residual`` (a fraction of M·g for forces, of each joint's torque limit for
+    torques) for the dynamics between the knots.
+    """
+
+    enabled: bool = True
+    max_rounds: Annotated[int, Field(ge=1, le=20)] = 4
+    max_knots: Annotated[int, Field(ge=4, le=2000)] = 400
+    samples_per_interval: Annotated[int, Field(ge=1, le=100)] = 8
+    distance: Annotated[float, Field(gt=0, le=0.01)] = 5e-4
+    relative: Annotated[float, Field(gt=0, le=0.1)] = 1e-3
+    residual: Annotated[float, Field(gt=0, le=0.5)] = 0.01
+
+    @model_validator(mode="before")
+    @classmethod
+    def _switch(cls, value: Any) -> Any:
+        return {"enabled": value} if isinstance(value, bool) else value
+
+
 class CollocationSettings(StrictModel):
     """Settings of the direct-collocation optimizer (``method: collocation``).
 
@@ -98,7 +125,8 @@ class CollocationSettings(StrictModel):
       |τ̇| bound; ``takeoff_momentum`` [kg·m²/s]: the angular momentum about the CoM at take-off;
     * ``solver``: ``ipopt`` or ``fatrop``; ``jit``: compile the NLP's functions (cached on disk);
       ``max_iterations``, ``tolerance``, ``ipopt_options`` (numerical IPOPT options only, an
-      allowlist: :mod:`jumpopt.solver_options`), ``verbose``.
+      allowlist: :mod:`jumpopt.solver_options`), ``verbose``;
+    * ``refine``: adaptive mesh refinement (:class:`RefineSettings`; ``false``: one solve).
     """
 
     knots: Annotated[int, Field(ge=4, le=2000)] = 50
@@ -116,6 +144,7 @@ class CollocationSettings(StrictModel):
     tolerance: Annotated[float, Field(ge=1e-14, le=1)] = 1e-8
     ipopt_options: dict[str, Any] = {}     # checked by jumpopt.solver_options
     verbose: bool = False
+    refine: RefineSettings = RefineSettings()
 
     @field_validator("objective")
     @classmethod
@@ -150,7 +179,8 @@ class FlightSettings(StrictModel):
       angle of it, heel up (with a landing phase the touchdown is exactly flat);
     * ``cog_margin`` [m]: the CoG's projection lies this far inside the landed foot (horizontal);
     * ``clearance`` [m]: toe and heel stay this high above the plane between lift-off and
-      touchdown;
+      touchdown, the requirement ramping up from 0 over the first fifth of the flight (and down
+      over the last): the foot leaves the plane promptly instead of grazing it;
     * ``landing_height`` [m]: the landing plane's offset along its normal from the take-off plane
       (0: the same plane; > 0: a step up).
     """

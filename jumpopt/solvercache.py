@@ -100,7 +100,7 @@ def solver(structure: str, nlp: dict[str, ca.MX], plugin: str, options: dict[str
         options = {**options, **CHEAP_OPTIONS}
     if jit:
         try:
-            return _compiled(structure, nlp, plugin, options)
+            return _compiled(structure, nlp, plugin, {**options, **structure_options})
         except CompilerUnavailable as exc:
             warnings.warn(f"{exc}; using interpreted evaluation", stacklevel=3)
     if plugin == "ipopt" and not structure_options:
