@@ -184,10 +184,20 @@ def comparison_rows() -> list[list[str]]:
             ["every scalar of summary.json", "as above", "nested names joined with `.` "
              "(`peak_torque.ankle`, `landing.ankle_y`, `verdict.ok`, `solver.iterations`); "
              "the problem and details left out"]]
-    rows += [[f"`gain.{c.key}`", "1", f"gain of {c.label} over the baseline, "
-              f"{'(|b| − |p|)/|b|' if c.better == 'lower' else '(p − b)/|b|'}: positive is better"]
-             for c in HEADLINE if c.better is not None]
+    rows += [[f"`gain.{c.key}`", "1" if c.better == "lower" else "SI (m)",
+              f"gain of {c.label} over the baseline, "
+              f"{'(|b| − |p|)/|b|' if c.better == 'lower' else 'the difference p − b'}: positive "
+              "is better"] for c in HEADLINE if c.better is not None]
     return rows
+
+
+def export_rows() -> list[list[str]]:
+    from .planexport import COLUMNS, UNITS
+
+    meanings = {"t": "time from the start of the push-off, k/rate", "phase": "pushoff, flight "
+                "or landing", "q": "joint angle", "qd": "joint rate", "tau": "feed-forward "
+                "joint torque (the plan's inverse dynamics)"}
+    return [[f"`{c}`", UNITS[c], meanings[c.split("_")[0] if "_" in c else c]] for c in COLUMNS]
 
 
 def markdown() -> str:
@@ -250,6 +260,16 @@ def markdown() -> str:
         "`comparison.csv`).",
         "",
         *_table(["column", "unit", "meaning"], [[f"`{k}`", u, m] for k, u, m in SWEEP_DOCS]),
+        "",
+        "## `jumpopt export-plan` files",
+        "",
+        "The plan at a fixed rate from t = 0 to the end of its last phase (the last row at or "
+        "before it), from the plan's own interpolant; a header (CSV: `# key: value` lines; JSON: "
+        "`header`) names the robot and its fingerprint, the tilt [rad], the joint order, the "
+        "units, the rate, the phases' spans [s], the PD gains `jumpopt simulate` uses by default "
+        "and the plan's verdict.",
+        "",
+        *_table(["column", "unit", "meaning"], export_rows()),
         "",
     ]
     return "\n".join(lines)
