@@ -4,11 +4,11 @@
 phase (the last row lies at or before that end): the phase, the joint angles, rates and the
 feed-forward torques, one row per instant.
 
-* push-off: the plan's own continuous motion (:func:`jumpopt.judge.plan_motion`: the heuristic's
-  CoM law and inverse kinematics, the optimizer's collocation interpolant), with the torques of
-  its inverse dynamics (:func:`jumpopt.metrics.evaluate_samples`), the same as trajectory.csv at
-  its samples;
-* flight and landing (whole jumps): the phase's samples of trajectory.csv, angles and rates
+* the optimizer's plans, every phase: its stage interpolants (``details.stages``: the scheme's
+  polynomials and the plan's torque polynomial), the same as trajectory.csv at its samples;
+* the heuristic's push-off: its CoM law and inverse kinematics (:func:`jumpopt.judge.plan_motion`),
+  with the torques of its inverse dynamics (:func:`jumpopt.metrics.evaluate_samples`);
+* other phases (the heuristic's flight): the phase's samples of trajectory.csv, angles and rates
   interpolated as :func:`jumpopt.metrics.interpolate_samples` does (cubic Hermite with the
   samples' own slopes), torques linearly; an instant on a phase boundary belongs to the later
   phase (after a touchdown's impact).
@@ -100,6 +100,16 @@ def _suggested_gains() -> dict[str, list[float]]:
     return {"kp [N·m/rad]": list(settings.kp), "kd [N·m·s/rad]": list(settings.kd)}
 
 
+def _stage_interpolants(result: PlanResult) -> dict:
+    """The optimizer's stage interpolants by phase (empty for other planners)."""
+    if result.method != "collocation" or not result.details.get("stages"):
+        return {}
+    from .ocp.stages import StageInterpolant  # the optimizer's wing, imported when needed
+
+    return {name: StageInterpolant.from_data(data)
+            for name, data in result.details["stages"].items()}
+
+
 def export_plan(result: PlanResult, rate: float) -> ExportedPlan:
     """The plan of ``result`` at ``rate`` [Hz] from t = 0 to the end of its last phase."""
     rate = check_rate(rate)
@@ -111,6 +121,7 @@ def export_plan(result: PlanResult, rate: float) -> ExportedPlan:
     phase = np.empty(count, dtype=object)
     problem = result.problem
     model = leg_model(problem.robot)
+    stages = _stage_interpolants(result)
     for k, (name, start, stop) in enumerate(spans):
         later = spans[k + 1][1] if k + 1 < len(spans) else math.inf
         mask = (t >= start) & (t < later) & (t <= stop) if k else (t < later) & (t <= stop)
@@ -118,7 +129,11 @@ def export_plan(result: PlanResult, rate: float) -> ExportedPlan:
             continue
         phase[mask] = name
         instants = t[mask]
-        if name == "pushoff":
+        stage = stages.get(name)
+        if stage is not None:            # the optimizer's stage: its polynomials, its torques
+            coordinates, rates, _, torques = stage(instants - start)
+            q[mask], qd[mask], tau[mask] = coordinates[:, -3:], rates[:, -3:], torques
+        elif name == "pushoff":
             angles, rates, accelerations = plan_motion(result)[1](instants)
             q[mask], qd[mask] = angles, rates
             tau[mask] = evaluate_samples(model, problem.tilt, instants, angles, rates,
