@@ -73,7 +73,7 @@ def test_mjcf_mass_com_and_joints_equal_the_model(robot, model, q, phi):
 @settings(max_examples=20, deadline=None)
 @given(postures, tilts)
 def test_a_positive_jumpopt_angle_is_a_positive_rotation_about_world_y(robot, model, q, phi):
-    """Each body's orientation is R_y(a) with a its link's absolute angle of MODEL.md."""
+    """Each body's orientation is R_y(a) with a its link's absolute angle (docs/model.md)."""
     sim, data = compiled(robot, tilt=phi)
     set_posture(sim, data, q)
     absolute = np.asarray(model.link_angles(np.array(q), phi)).ravel()   # links 1..5

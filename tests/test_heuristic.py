@@ -34,7 +34,7 @@ def test_com_law_meets_its_three_conditions(rise, velocity, gravity):
 
 
 def test_flat_case_postures_and_takeoff_time():
-    """MODEL.md §2: θ3 0.6343 → 0.3777 rad, x_CoM 0.26297 → 0.32811 m, t_to ≈ 0.213704 s."""
+    """docs/reproduction.md: θ3 0.6343 → 0.3777 rad, x_CoM 0.26297 → 0.32811 m, t_to ≈ 0.213704 s."""
     plan = HeuristicPlan.build(make_problem())
     assert plan.start[0] == pytest.approx(0.6343, abs=5e-5)
     assert plan.end[0] == pytest.approx(0.3777, abs=5e-5)
@@ -96,7 +96,7 @@ def test_power_balance_along_the_push_off(model, tilt):
 
 
 def test_zmp_equals_equation_24_and_the_momentum_identity(model):
-    """Eq. 24 written out link by link; and y_zmp = y_CoM − L̇/(M(ẍ_CoM + g)) (MODEL.md §4)."""
+    """Eq. 24 written out link by link; and y_zmp = y_CoM − L̇/(M(ẍ_CoM + g)) (docs/reproduction.md)."""
     problem = make_problem(tilt="pi/18")
     plan = HeuristicPlan.build(problem)
     phi = problem.tilt
@@ -139,7 +139,7 @@ def test_ground_reaction_of_the_heuristic_is_vertical(model):
 
 
 def test_flat_case_flight_estimate():
-    """MODEL.md §2: l ≈ 0.3090 m, γ ≈ 0.1103 rad, t_rise ≈ 0.0510 s, t_fall ≈ 0.0561 s,
+    """docs/reproduction.md: l ≈ 0.3090 m, γ ≈ 0.1103 rad, t_rise ≈ 0.0510 s, t_fall ≈ 0.0561 s,
     β ≈ 0.0618 rad, landing ankle y ≈ −102.9 mm; the landing is stable."""
     landing = plan_heuristic(make_problem()).landing
     assert landing.com_ankle_distance == pytest.approx(0.3090, abs=5e-5)
@@ -163,6 +163,6 @@ def test_modes_agree_on_positions_and_differ_on_peaks():
     paper = plan_heuristic(make_problem(evaluation={"mode": "paper"}))
     assert len(paper.trajectory) == 30 and len(exact.trajectory) == 201
     assert exact.metrics.takeoff_time == paper.metrics.takeoff_time
-    # the coarse backward differences under-report the ankle's peak torque (MODEL.md §3)
+    # the coarse backward differences under-report the ankle's peak torque (docs/reproduction.md)
     ratio = exact.metrics.peak_torque.ankle / paper.metrics.peak_torque.ankle
     assert 1.03 < ratio < 1.09

@@ -1,4 +1,4 @@
-"""The paper's Tables II–IV, reproduced (MODEL.md §3 says what each mode must match)."""
+"""The paper's Tables II–IV, reproduced (docs/reproduction.md says what each mode must match)."""
 
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ def test_adjusted_com_y_column_matches_to_the_printed_digits(reproduction):
 
 
 def test_paper_style_margin_matches_nine_of_ten_cases(reproduction):
-    """The printed margin is the ZMP's distance from the toe at t_to·28/29 (MODEL.md §3)."""
+    """The printed margin is the ZMP's distance from the toe at t_to·28/29 (docs/reproduction.md)."""
     close = [cell.case for cell in reproduction.cells["table2"]
              if cell.column == "margin" and abs(cell.rel_err_exact) <= 0.005]
     assert len(close) == 9 and 10 not in close

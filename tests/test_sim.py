@@ -108,7 +108,7 @@ def test_held_posture_lands_rotated_by_the_bodys_rotation(flat_held):
 
 def test_the_levelling_correction_lands_flat_and_eq39_as_printed_does_not(flat, flat_held,
                                                                             flat_plan):
-    """θ3 + β (the plan's correction) cancels the body's rotation in MODEL.md's convention; the
+    """θ3 + β (the plan's correction) cancels the body's rotation in the convention of docs/model.md; the
     paper's printed θ3 − β adds to it."""
     assert flat_plan.landing.ankle_correction > 0
     assert abs(flat.measures.touchdown_pitch) <= 0.01
