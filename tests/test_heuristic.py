@@ -34,7 +34,8 @@ def test_com_law_meets_its_three_conditions(rise, velocity, gravity):
 
 
 def test_flat_case_postures_and_takeoff_time():
-    """docs/reproduction.md: θ3 0.6343 → 0.3777 rad, x_CoM 0.26297 → 0.32811 m, t_to ≈ 0.213704 s."""
+    """Known values, worked out from the paper's equations: θ3 0.6343 → 0.3777 rad,
+    x_CoM 0.26297 → 0.32811 m, t_to ≈ 0.213704 s."""
     plan = HeuristicPlan.build(make_problem())
     assert plan.start[0] == pytest.approx(0.6343, abs=5e-5)
     assert plan.end[0] == pytest.approx(0.3777, abs=5e-5)
@@ -139,8 +140,9 @@ def test_ground_reaction_of_the_heuristic_is_vertical(model):
 
 
 def test_flat_case_flight_estimate():
-    """docs/reproduction.md: l ≈ 0.3090 m, γ ≈ 0.1103 rad, t_rise ≈ 0.0510 s, t_fall ≈ 0.0561 s,
-    β ≈ 0.0618 rad, landing ankle y ≈ −102.9 mm; the landing is stable."""
+    """Known values, worked out from the paper's equations: l ≈ 0.3090 m, γ ≈ 0.1103 rad,
+    t_rise ≈ 0.0510 s, t_fall ≈ 0.0561 s, β ≈ 0.0618 rad, landing ankle y ≈ −102.9 mm; the landing
+    is stable."""
     landing = plan_heuristic(make_problem()).landing
     assert landing.com_ankle_distance == pytest.approx(0.3090, abs=5e-5)
     assert landing.gamma_takeoff == pytest.approx(0.1103, abs=5e-5)
