@@ -22,6 +22,8 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import numpy as np
+
 from .errors import ProblemError, ResultError
 from .heuristic import HeuristicPlan
 from .metrics import (
@@ -102,6 +104,27 @@ def judge(result: PlanResult, samples: int = DENSE_SAMPLES,
                    verdict=plan_verdict(result, motion=motion, source=source))
 
 
+def _dense_phase(result: PlanResult, model, phase: str,
+                 samples: int = DENSE_SAMPLES) -> Trajectory | None:
+    """A whole jump's flight or landing on ``samples`` uniform instants of the optimizer's own
+    stage interpolant (the landing on the landed foot); None for a plan without stages."""
+    stages = result.details.get("stages") or {}
+    if result.method != "collocation" or phase not in stages or "flight" not in stages:
+        return None
+    from .metrics import on_landed_foot  # the optimizer's wing, imported when needed
+    from .ocp.samples import flight_samples, stance_samples
+    from .ocp.stages import StageInterpolant
+
+    plans = {name: StageInterpolant.from_data(data) for name, data in stages.items()}
+    plan, phi = plans[phase], result.problem.tilt
+    t = np.linspace(0.0, plan.duration, samples)
+    start = plans["pushoff"].duration
+    if phase == "flight":
+        return flight_samples(model, plan, t, start)
+    landed = stance_samples(model, phi, plan, t, start + plans["flight"].duration)
+    return on_landed_foot(landed, plans["flight"].q[-1][:2], phi)
+
+
 def plan_checks(result: PlanResult, motion: Trajectory | None = None,
                 source: str | None = None) -> tuple[list[CheckSeries], str]:
     """Every check of a plan (:mod:`jumpopt.verdict`) and a sentence saying what was checked.
@@ -109,8 +132,9 @@ def plan_checks(result: PlanResult, motion: Trajectory | None = None,
     The push-off is checked on the plan's own continuous motion on the dense grid
     (:func:`dense_motion`; ``motion`` and its ``source`` when the caller has them), or on its
     samples when the plan has no continuous motion to judge (a non-heuristic plan evaluated in
-    paper mode); a flight and a landing on their samples (the planner's interpolant, sampled
-    ``evaluation.samples`` times, the landing on the landed foot); a whole jump's touchdown from
+    paper mode); a flight and a landing on the dense grid of the optimizer's stage interpolants
+    (:func:`_dense_phase`), else on their samples (the landing on the landed foot); a whole
+    jump's touchdown from
     ``phases.flight.touchdown``.
     """
     problem = result.problem
@@ -127,9 +151,13 @@ def plan_checks(result: PlanResult, motion: Trajectory | None = None,
     phases = result.trajectory.phase or ()
     for phase in ("flight", "landing"):
         if phase in phases:
-            part = result.trajectory.select(phase)
+            part = _dense_phase(result, model, phase)
+            if part is None:
+                part = result.trajectory.select(phase)
+                checked.append(f"{phase} on its {len(part)} samples")
+            else:
+                checked.append(f"{phase} on {len(part)} instants of its interpolant")
             checks += sample_checks(model, problem, part, phase=phase)
-            checked.append(f"{phase} on its {len(part)} samples")
     touchdown = ((result.phases or {}).get("flight") or {}).get("touchdown")
     if touchdown is not None and "flight" in phases:
         instant = float(result.trajectory.select("flight").t[-1])

@@ -159,3 +159,13 @@ def test_the_heuristic_has_no_landing_phase(tmp_path, capsys):
     path.write_text(yaml.safe_dump(problem.to_data()))
     assert main(["solve", str(path), "--out", str(tmp_path / "r")]) == 2
     assert "phases: the paper's heuristic plans no landing phase" in capsys.readouterr().err
+
+
+def test_the_whole_jump_is_judged_on_its_interpolants(whole_jump):
+    """The verdict reads the flight and the landing densely, from the stage interpolants."""
+    from jumpopt.judge import plan_checks, plan_verdict
+
+    _, checked = plan_checks(whole_jump)
+    assert "flight on 2001 instants of its interpolant" in checked
+    assert "landing on 2001 instants of its interpolant" in checked
+    assert plan_verdict(whole_jump).ok
