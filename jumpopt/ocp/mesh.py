@@ -41,10 +41,6 @@ class Mesh:
         """Interval widths as fractions of the duration, (N−1,)."""
         return np.diff(np.asarray(self.fractions))
 
-    @property
-    def is_uniform(self) -> bool:
-        return bool(np.allclose(self.steps, 1.0 / self.intervals, rtol=0, atol=1e-12))
-
     def times(self, duration: float) -> np.ndarray:
         """Knot times [s], (N,)."""
         return duration * np.asarray(self.fractions)
@@ -55,8 +51,3 @@ class Mesh:
         chosen = sorted(set(int(k) for k in intervals))
         middles = [(s[k] + s[k + 1]) / 2 for k in chosen]
         return Mesh(tuple(float(x) for x in np.sort(np.concatenate([s, middles]))))
-
-    def locate(self, t: np.ndarray, duration: float) -> np.ndarray:
-        """The interval index of each instant ``t`` [s] (clipped to the mesh)."""
-        k = np.searchsorted(self.times(duration), np.asarray(t, dtype=float), side="right") - 1
-        return np.clip(k, 0, self.intervals - 1)

@@ -102,13 +102,10 @@ class Stage:
         n, s = self.coordinates, self.scales
         blocks = [Block("q", n, s["q"]), Block("qd", n, s["qd"]), Block("qdd", n, s["qdd"]),
                   Block("tau", 3, s["tau"]), Block("duration", 1, s["duration"])]
-        blocks += [Block(name, self._carried_rows(name), s[name]) for name in self.carried]
+        blocks += [Block(name, 1, s[name]) for name in self.carried]   # one number each
         if self.peak:
             blocks.append(Block("peak", 3, s["peak"]))
         return blocks
-
-    def _carried_rows(self, name: str) -> int:
-        return 1
 
     def control_blocks(self) -> list[Block]:
         n, s = self.coordinates, self.scales

@@ -193,9 +193,6 @@ class Transcription:
         """For each constraint: is it an equality (FATROP's ``equality`` option)?"""
         return [bool(low == high) for low, high in zip(self.lbg, self.ubg, strict=True)]
 
-    def stage(self, name: str) -> Stage:
-        return next(stage for stage in self.stages if stage.name == name)
-
     # -- numeric -------------------------------------------------------------------------------
     def unpack(self, x: np.ndarray) -> dict[str, dict[str, np.ndarray]]:
         """Per stage: its blocks of a numeric decision vector, physical units."""
