@@ -33,10 +33,6 @@ class Mesh:
         return len(self.fractions)
 
     @property
-    def intervals(self) -> int:
-        return self.knots - 1
-
-    @property
     def steps(self) -> np.ndarray:
         """Interval widths as fractions of the duration, (N−1,)."""
         return np.diff(np.asarray(self.fractions))
