@@ -5,7 +5,8 @@ the landed foot) against its problem, sample by sample, and returns one :class:`
 check and joint. :func:`touchdown_checks` checks a whole jump's touchdown. :func:`verdict_of` turns
 checks into a :class:`Verdict`: ``ok`` only when every check holds at every sample it applies to.
 :func:`jumpopt.judge.plan_verdict` assembles the checks of a plan from its own dense motion; the
-optimizer's mesh refinement calls :func:`sample_checks` on its interpolant.
+optimizer's mesh refinement calls the same checks on its interpolant between the knots
+(:func:`jumpopt.ocp.refine.measure`, with its own tolerances).
 
 The checks (``check`` names; ``joint`` is the joint, or the point of the foot for a clearance):
 
@@ -292,9 +293,10 @@ def ground_checks(model: LegModel, problem: JumpProblem, trajectory: Trajectory,
 
 
 def clearance_checks(model: LegModel, problem: JumpProblem, trajectory: Trajectory,
-                     clearance: float = 0.0,
+                     clearance: float | np.ndarray = 0.0,
                      tolerances: Tolerances = TOLERANCES) -> list[CheckSeries]:
-    """Toe and heel heights above the take-off plane in flight (needs the ``foot`` columns)."""
+    """Toe and heel heights above the take-off plane in flight (needs the ``foot`` columns), at
+    least ``clearance`` [m] (a number, or (n,) per sample)."""
     if trajectory.foot is None:
         raise ValueError("a flight's clearance needs the trajectory's foot columns (foot_x, "
                          "foot_y, foot_angle)")

@@ -1,7 +1,8 @@
 """Adaptive mesh refinement: measure every check between the knots, and say where to split.
 
 :func:`measure` samples each stage's interpolant inside every interval and evaluates, with the
-shared metric code, what the NLP constrains only at its collocation points:
+shared metric code and the verdict's checks (:mod:`jumpopt.verdict`, with the refinement's own
+tolerances), what the NLP constrains only at its collocation points:
 
 * stance stages: each joint's torque (the plan's, and the inverse dynamics of the written
   motion, which the verdict judges), speed and position limit and the actuator's torque–speed
@@ -19,13 +20,15 @@ beyond it are refined.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..problem import JumpProblem
+from ..metrics import evaluate_samples
+from ..problem import JumpProblem, RefineSettings
 from ..robot import JOINTS, LegModel
-from .samples import stance_samples
+from ..verdict import CheckSeries, Tolerances, clearance_checks, ground_checks, joint_checks
+from .samples import flight_samples
 from .stages import Stage, StageInterpolant, clearance_ramp
 from .transcription import Transcription
 
@@ -96,76 +99,80 @@ def _limits(problem: JumpProblem):
             np.array([link.limits.torque for link in links]))
 
 
-def _joint_checks(report: MeshReport, stage: str, problem: JumpProblem, q, qd, tau, owners,
-                  relative: float) -> None:
-    position, speed, torque = _limits(problem)
-    span = position[:, 1] - position[:, 0]
-    for k, joint in enumerate(JOINTS):
-        report.record(stage, f"torque_limit.{joint}", (np.abs(tau[:, k]) - torque[k]) / torque[k],
-                      owners, relative, "of the limit")
-        report.record(stage, f"velocity_limit.{joint}", (np.abs(qd[:, k]) - speed[k]) / speed[k],
-                      owners, relative, "of the limit")
-        beyond = np.maximum(position[k, 0] - q[:, k], q[:, k] - position[k, 1]) / span[k]
-        report.record(stage, f"position_limit.{joint}", beyond, owners, relative, "of the range")
-        actuator = problem.robot.links[k].actuator
-        if actuator is not None:
-            # the NLP's four linear bounds ±τ ± (τ_stall/ω_0)·q̇ ≤ τ_stall, all at once
-            slope = actuator.stall_torque / actuator.no_load_speed
-            envelope = (np.abs(tau[:, k]) + slope * np.abs(qd[:, k]) - actuator.stall_torque) \
-                / actuator.stall_torque
-            report.record(stage, f"actuator_envelope.{joint}", envelope, owners, relative,
-                          "of the stall torque")
+#: Each verdict check's name in the refinement report, the :class:`RefineSettings` tolerance that
+#: judges it, and the unit of that tolerance.
+REPORTED = {"torque_limit": ("torque_limit", "relative", "of the limit"),
+            "velocity_limit": ("velocity_limit", "relative", "of the limit"),
+            "position_limit": ("position_limit", "relative", "of the range"),
+            "actuator_envelope": ("actuator_envelope", "relative", "of the stall torque"),
+            "friction": ("friction", "relative", "of μ"),
+            "zmp": ("zmp_margin", "distance", "m"),
+            "normal_force": ("normal_force", "residual", "of M·g"),
+            "flight_clearance": ("clearance", "distance", "m")}
+
+
+def refine_tolerances(settings: RefineSettings) -> Tolerances:
+    """The verdict's tolerances set to the refinement's own (``collocation.refine``)."""
+    return Tolerances(length=settings.distance, limit_fraction=settings.relative,
+                      friction_fraction=settings.relative, weight_fraction=settings.residual)
+
+
+def fold(report: MeshReport, stage: str, checks: list[CheckSeries], owners: np.ndarray,
+         settings: RefineSettings, prefix: str = "", mask: np.ndarray | None = None) -> None:
+    """Fold verdict series (built with :func:`refine_tolerances`) into ``report``: each series'
+    excess in the unit of its refinement tolerance (its tolerance is that tolerance times the
+    limit it is relative to: the limit, μ, M·g, or 1 m), at the intervals ``owners`` of its
+    instants; ``mask`` (n,) bool: the instants where the checks apply (elsewhere −inf)."""
+    for series in checks:
+        name, tolerance_name, unit = REPORTED[series.check]
+        tolerance = getattr(settings, tolerance_name)
+        excess = series.excess / (series.tolerance / tolerance)
+        if mask is not None:
+            excess = np.where(mask, excess, -np.inf)
+        joint = series.joint if series.check != "flight_clearance" else None   # toe, heel: one
+        label = ".".join(filter(None, [prefix + name, joint]))
+        report.record(stage, label, excess, owners, tolerance, unit)
 
 
 def _stance(report: MeshReport, problem: JumpProblem, model: LegModel, stage: Stage,
             interpolant: StageInterpolant) -> None:
     settings = problem.collocation.refine
+    tolerances = refine_tolerances(settings)
     instants, owners = interior_instants(interpolant, settings.samples_per_interval)
-    samples = stance_samples(model, problem.tilt, interpolant, instants)
-    _joint_checks(report, stage.name, problem, samples.q, samples.qd, samples.tau, owners,
-                  settings.relative)
-    weight = model.total_mass * model.gravity
+    q, qd, qdd, tau = interpolant(instants)
+    # the written motion with the torque it needs (what the verdict judges), and with the plan's
+    motion = evaluate_samples(model, problem.tilt, instants, q, qd, qdd)
+    planned = replace(motion, tau=tau)
+    fold(report, stage.name, joint_checks(problem, planned, stage.name, tolerances), owners,
+         settings)
+    # a push-off's last instant is the take-off, where the junction makes the ground force vanish
     before_end = instants < interpolant.duration if stage.name == "pushoff" else \
         np.ones(instants.shape, bool)
-    normal = samples.grf_normal
-    report.record(stage.name, "normal_force", np.where(before_end, -normal / weight, -np.inf),
-                  owners, settings.residual, "of M·g")
-    loaded = before_end & (normal >= problem.metrics.zmp_force_threshold * weight)
-    heel, toe = model.support_interval(problem.tilt)
-    margin = np.minimum(toe - samples.zmp_y, samples.zmp_y - heel)   # relative to the stage's toe
-    required = problem.collocation.zmp_margin
-    report.record(stage.name, "zmp_margin", np.where(loaded, required - margin, -np.inf), owners,
-                  settings.distance, "m")
-    mu = problem.friction_coefficient
-    ratio = np.abs(samples.grf_tangential) / np.where(loaded, normal, 1.0)
-    report.record(stage.name, "friction", np.where(loaded, (ratio - mu) / mu, -np.inf), owners,
-                  settings.relative, "of μ")
+    fold(report, stage.name, ground_checks(model, problem, planned, stage.name,
+                                           problem.collocation.zmp_margin, tolerances),
+         owners, settings, mask=before_end)
+    needs = [series for series in joint_checks(problem, motion, stage.name, tolerances)
+             if series.check == "torque_limit"]
+    fold(report, stage.name, needs, owners, settings, prefix="motion_")
     residual_instants, residual_owners = _residual_instants(interpolant)
     q, qd, qdd, tau = interpolant(residual_instants)
     needed = model.evaluate(q, qd, qdd, problem.tilt)["tau"]
     _, _, limits = _limits(problem)
-    # the torque the written motion needs (what the verdict judges) within the limit too
-    motion_torque = model.evaluate(samples.q, samples.qd, samples.qdd, problem.tilt)["tau"]
     for k, joint in enumerate(JOINTS):
         report.record(stage.name, f"dynamics.{joint}", np.abs(needed[:, k] - tau[:, k]) / limits[k],
                       residual_owners, settings.residual, "of the torque limit")
-        report.record(stage.name, f"motion_torque_limit.{joint}",
-                      (np.abs(motion_torque[:, k]) - limits[k]) / limits[k], owners,
-                      settings.relative, "of the limit")
 
 
 def _flight(report: MeshReport, problem: JumpProblem, model: LegModel, stage: Stage,
             interpolant: StageInterpolant) -> None:
     settings = problem.collocation.refine
+    tolerances = refine_tolerances(settings)
     instants, owners = interior_instants(interpolant, settings.samples_per_interval)
-    Q, dQ, ddQ, tau = interpolant(instants)
-    _joint_checks(report, stage.name, problem, Q[:, 3:], dQ[:, 3:], tau, owners,
-                  settings.relative)
-    heights = np.asarray(model.floating.plane_heights.map(len(instants))(Q.T, problem.tilt)).T
+    samples = flight_samples(model, interpolant, instants)
     # the clearance above the take-off plane, ramped as the NLP's
     required = problem.flight.clearance * clearance_ramp(instants / interpolant.duration)
-    report.record(stage.name, "clearance", (required[:, None] - heights).max(axis=1), owners,
-                  settings.distance, "m")
+    fold(report, stage.name, joint_checks(problem, samples, stage.name, tolerances)
+         + clearance_checks(model, problem, samples, required, tolerances), owners, settings)
     residual_instants, residual_owners = _residual_instants(interpolant)
     Q, dQ, ddQ, tau = interpolant(residual_instants)
     forces = np.asarray(model.floating.inverse_dynamics.map(len(residual_instants))(
