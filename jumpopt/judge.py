@@ -37,6 +37,7 @@ from .metrics import (
 )
 from .result import PlanResult
 from .robot import leg_model
+from .scenarios import scenario_checks, scenario_margins, scenario_phase
 from .trajectory import Trajectory
 from .verdict import CheckSeries, Verdict, sample_checks, touchdown_checks, verdict_of
 
@@ -99,9 +100,8 @@ def judge(result: PlanResult, samples: int = DENSE_SAMPLES,
     landing = takeoff_landing(model, problem.tilt, motion)
     metrics = summarize(model, problem.tilt, motion, problem.metrics, landing=landing)
     judged = {"dense_samples": samples, "instants": len(motion), "motion": source}
-    return replace(result, metrics=metrics, landing=landing,
-                   details={**result.details, "judged": judged},
-                   verdict=plan_verdict(result, motion=motion, source=source))
+    return _judged(result, motion, source, metrics=metrics, landing=landing,
+                   details={"judged": judged})
 
 
 def _dense_phase(result: PlanResult, model, phase: str,
@@ -148,6 +148,9 @@ def plan_checks(result: PlanResult, motion: Trajectory | None = None,
             motion = dense_motion(result, motion=continuous)
     checks = sample_checks(model, problem, motion, phase="pushoff")
     checked = [f"push-off on {len(motion)} instants ({source or 'dense motion'})"]
+    for tilt, scenario in scenario_motions(result, model):
+        checks += scenario_checks(model, problem, tilt, scenario)
+        checked.append(f"{scenario_phase(tilt)} on {len(scenario)} instants")
     phases = result.trajectory.phase or ()
     for phase in ("flight", "landing"):
         if phase in phases:
@@ -166,6 +169,24 @@ def plan_checks(result: PlanResult, motion: Trajectory | None = None,
     return checks, "; ".join(checked)
 
 
+def scenario_motions(result: PlanResult, model) -> list[tuple[float, Trajectory]]:
+    """Each tilt scenario of the plan's problem (:attr:`~jumpopt.problem.JumpProblem.scenario_tilts`)
+    and the plan's push-off motion evaluated at it on the dense grid (the torques the motion
+    needs at that tilt); empty without scenarios. A plan without a continuous motion is
+    evaluated on its samples."""
+    problem = result.problem
+    if not problem.scenario_tilts:
+        return []
+    pushoff = result.trajectory.select("pushoff")
+    try:
+        continuous = plan_motion(result)[1]
+    except ProblemError:
+        continuous = sampled_motion(pushoff)
+    instants = dense_instants(pushoff.t)
+    return [(tilt, evaluate_dense(model, tilt, continuous, instants, problem.metrics))
+            for tilt in problem.scenario_tilts]
+
+
 def plan_verdict(result: PlanResult, motion: Trajectory | None = None,
                  source: str | None = None) -> Verdict:
     """The one verdict of a plan: ok only when every check of :func:`plan_checks` holds."""
@@ -173,6 +194,25 @@ def plan_verdict(result: PlanResult, motion: Trajectory | None = None,
     return verdict_of(checks, checked)
 
 
+def scenario_report(result: PlanResult, checks: list[CheckSeries]) -> list[dict]:
+    """Each tilt scenario's margins (:func:`jumpopt.scenarios.scenario_margins`) from the
+    plan's checks."""
+    return [scenario_margins(tilt, [c for c in checks if c.phase == scenario_phase(tilt)])
+            for tilt in result.problem.scenario_tilts]
+
+
+def _judged(result: PlanResult, motion: Trajectory | None = None, source: str | None = None,
+            **changes) -> PlanResult:
+    """``result`` with its verdict and, for a plan with tilt scenarios, ``details.tilt_scenarios``
+    (each scenario's margins)."""
+    checks, checked = plan_checks(result, motion, source)
+    details = {**result.details, **changes.pop("details", {})}
+    if result.problem.scenario_tilts:
+        details["tilt_scenarios"] = scenario_report(result, checks)
+    return replace(result, verdict=verdict_of(checks, checked), details=details, **changes)
+
+
 def with_verdict(result: PlanResult) -> PlanResult:
-    """``result`` carrying its :func:`plan_verdict` (written to ``summary.json``)."""
-    return replace(result, verdict=plan_verdict(result))
+    """``result`` carrying its :func:`plan_verdict` (written to ``summary.json``) and, with tilt
+    scenarios, each scenario's margins in ``details.tilt_scenarios``."""
+    return _judged(result)

@@ -331,12 +331,28 @@ def check_limits(problem: JumpProblem, model: LegModel, start: np.ndarray) -> No
     if problem.friction_coefficient < needed:
         raise ProblemError(f"friction_coefficient: μ = {problem.friction_coefficient:.6g} is below "
                            f"tan|φ| = {needed:.6g}: the foot slips on the plane even at rest")
+    for tilt in problem.scenario_tilts:
+        _check_scenario(problem, model, start, tilt)
     heel, toe = model.support_interval(phi)
     margin = problem.collocation.zmp_margin
     com_y = float(np.asarray(model.com(start, phi))[1, 0])
     if not heel + margin <= com_y <= toe - margin:
         raise ProblemError(f"collocation.zmp_margin: {margin:.6g} m is not met by the start "
                            f"posture itself (ZMP at y = {com_y:.6g} m, sole [{heel:.6g}, 0] m)")
+
+
+def _check_scenario(problem: JumpProblem, model: LegModel, start: np.ndarray, tilt: float) -> None:
+    """A tilt scenario the plan cannot hold even at rest in its start posture."""
+    where = f"collocation.tilt_scenarios: at the scenario tilt {tilt:.6g} rad"
+    if problem.friction_coefficient < abs(math.tan(tilt)):
+        raise ProblemError(f"{where} the foot slips even at rest (friction_coefficient "
+                           f"μ = {problem.friction_coefficient:.6g} < tan|φ| = "
+                           f"{abs(math.tan(tilt)):.6g})")
+    static = np.asarray(model.gravity_torque(start, tilt)).ravel()
+    for k, (link, joint) in enumerate(zip(problem.robot.links, JOINTS, strict=True)):
+        if abs(static[k]) > link.limits.torque:
+            raise ProblemError(f"{where} the start posture needs {abs(static[k]):.6g} N·m at the "
+                               f"{joint}, beyond its limit {link.limits.torque:.6g} N·m")
 
 
 def _blocks(nlp: Transcription, *names: str) -> list:
@@ -364,6 +380,7 @@ def relax(nlp: Transcription, family: str, params: np.ndarray, lbx: np.ndarray,
     layout = nlp.parameters.blocks
     if family == "torque_limit":
         widen(("tau", "tau_end", "tau_mid"), 10.0)
+        params[layout["torque_limit"].indices] *= 10.0        # the tilt scenarios' torques
     elif family == "velocity_limit":
         widen(("qd",), 10.0)
     elif family == "position_limit":

@@ -27,6 +27,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 
+from .angles import parse_angle
 from .catalog import is_builtin_name, resolve_problem
 from .errors import ProblemError
 from .robot import RobotSpec
@@ -112,6 +113,46 @@ class RefineSettings(StrictModel):
         return {"enabled": value} if isinstance(value, bool) else value
 
 
+#: The most tilt scenarios a plan may hold (each adds the push-off's ground constraints once more).
+MAX_TILT_SCENARIOS = 9
+
+
+class TiltSpread(StrictModel):
+    """``count`` scenario tilts spread evenly over ``nominal`` ± ``spread`` [rad] (``nominal``:
+    the problem's tilt unless given)."""
+
+    nominal: Angle | None = None
+    spread: Angle
+    count: int
+
+
+def _tilt_spread(value: dict) -> TiltSpread:
+    """The ``{nominal, spread, count}`` form, each key checked with a message naming it."""
+    unknown = sorted(set(value) - {"nominal", "spread", "count"})
+    if unknown:
+        raise ValueError(f"unknown key(s) {unknown}: the spread form is "
+                         "{nominal, spread, count} (nominal optional)")
+    if "spread" not in value or "count" not in value:
+        raise ValueError("the spread form needs spread (rad) and count: {spread: 2 deg, count: 3}")
+    count = value["count"]
+    if isinstance(count, bool) or not isinstance(count, int):
+        raise ValueError(f"count: must be a whole number, got {count!r}")
+    if not 2 <= count <= MAX_TILT_SCENARIOS:
+        raise ValueError(f"count: must lie in [2, {MAX_TILT_SCENARIOS}] (the tilts spread over "
+                         f"nominal ± spread, both ends included), got {count}")
+    angles = {}
+    for key in ("nominal", "spread"):
+        if value.get(key) is not None:
+            try:
+                angles[key] = check_tilt(parse_angle(value[key]))
+            except ValueError as exc:
+                raise ValueError(f"{key}: {exc}") from None
+    if not angles["spread"] >= 0:
+        raise ValueError(f"spread: must be ≥ 0 rad (the half-width of the tilts), got "
+                         f"{angles['spread']:.6g}")
+    return TiltSpread(nominal=angles.get("nominal"), spread=angles["spread"], count=count)
+
+
 class CollocationSettings(StrictModel):
     """Settings of the direct-collocation optimizer (``method: collocation``).
 
@@ -126,7 +167,10 @@ class CollocationSettings(StrictModel):
     * ``solver``: ``ipopt`` or ``fatrop``; ``jit``: compile the NLP's functions (cached on disk);
       ``max_iterations``, ``tolerance``, ``ipopt_options`` (numerical IPOPT options only, an
       allowlist: :mod:`jumpopt.solver_options`), ``verbose``;
-    * ``refine``: adaptive mesh refinement (:class:`RefineSettings`; ``false``: one solve).
+    * ``refine``: adaptive mesh refinement (:class:`RefineSettings`; ``false``: one solve);
+    * ``tilt_scenarios``: tilts [rad] (a list, or the :class:`TiltSpread` form) at which the
+      push-off's torques and ground constraints must hold too, with the same joint motion
+      (:attr:`JumpProblem.scenario_tilts`; docs/optimizer.md).
     """
 
     knots: Annotated[int, Field(ge=4, le=2000)] = 50
@@ -145,6 +189,29 @@ class CollocationSettings(StrictModel):
     ipopt_options: dict[str, Any] = {}     # checked by jumpopt.solver_options
     verbose: bool = False
     refine: RefineSettings = RefineSettings()
+    tilt_scenarios: list[Angle] | TiltSpread | None = None
+
+    @field_validator("tilt_scenarios", mode="before")
+    @classmethod
+    def _scenario_form(cls, value: Any) -> Any:
+        if value is None:
+            return None
+        if isinstance(value, dict):
+            return _tilt_spread(value)
+        if not isinstance(value, list | tuple):
+            raise ValueError("must be a list of tilts [rad] or {nominal, spread, count}, got "
+                             f"{type(value).__name__}")
+        if not value:
+            raise ValueError("must list at least one tilt (or leave the key out: no scenarios)")
+        if len(value) > MAX_TILT_SCENARIOS:
+            raise ValueError(f"at most {MAX_TILT_SCENARIOS} tilts, got {len(value)}")
+        tilts = []
+        for index, item in enumerate(value):
+            try:
+                tilts.append(check_tilt(parse_angle(item)))
+            except ValueError as exc:
+                raise ValueError(f"[{index}]: {exc}") from None
+        return tilts
 
     @field_validator("objective")
     @classmethod
@@ -307,6 +374,38 @@ class JumpProblem(StrictModel):
                 f"initial_hip_angle ({self.initial_hip_angle:.6g} rad) must be larger than "
                 f"final_hip_angle ({self.final_hip_angle:.6g} rad): the leg extends to jump")
         return self
+
+    @model_validator(mode="after")
+    def _scenarios_on_the_plane(self) -> JumpProblem:
+        spread = self.collocation.tilt_scenarios
+        if isinstance(spread, TiltSpread):
+            center = self.tilt if spread.nominal is None else spread.nominal
+            for end in (center - spread.spread, center + spread.spread):
+                try:
+                    check_tilt(end)
+                except ValueError as exc:
+                    raise ValueError(f"collocation.tilt_scenarios: nominal ± spread reaches "
+                                     f"{end:.6g} rad: {exc}") from None
+        return self
+
+    @property
+    def scenario_tilts(self) -> tuple[float, ...]:
+        """The tilt scenarios [rad] other than the problem's own tilt, in the order given (the
+        spread form: increasing); empty without ``collocation.tilt_scenarios``."""
+        spread = self.collocation.tilt_scenarios
+        if spread is None:
+            return ()
+        if isinstance(spread, TiltSpread):
+            center = self.tilt if spread.nominal is None else spread.nominal
+            tilts = [center - spread.spread + 2 * spread.spread * k / (spread.count - 1)
+                     for k in range(spread.count)]
+        else:
+            tilts = list(spread)
+        out: list[float] = []
+        for tilt in tilts:
+            if abs(tilt - self.tilt) > 1e-12 and all(abs(tilt - t) > 1e-12 for t in out):
+                out.append(float(tilt))
+        return tuple(out)
 
     @model_validator(mode="after")
     def _touchdown_reachable(self) -> JumpProblem:

@@ -75,6 +75,13 @@ FIELD_DOCS: dict[str, dict[str, tuple[str, str]]] = {
         "collocation.refine.residual": ("1", "tolerance of the dynamics residual between knots: a "
                                              "fraction of M·g (forces), of the torque limit "
                                              "(torques)"),
+        "collocation.tilt_scenarios": ("rad", "tilts (a list, at most 9) at which the same push-off "
+                                              "motion must keep its torques and ground "
+                                              "constraints too; or {nominal, spread, count}"),
+        "collocation.tilt_scenarios.nominal": ("rad", "centre of the spread (default: tilt)"),
+        "collocation.tilt_scenarios.spread": ("rad", "half-width: count tilts evenly over "
+                                                     "nominal ± spread"),
+        "collocation.tilt_scenarios.count": ("", "how many tilts, 2 to 9"),
         "phases": ("", "[pushoff], [pushoff, flight] or [pushoff, flight, landing]"),
         "flight": ("", "the optimizer's flight phase"),
         "flight.knots": ("", "collocation knots of the flight"),

@@ -7,7 +7,8 @@ tolerances), what the NLP constrains only at its collocation points:
 * stance stages: each joint's torque (the plan's, and the inverse dynamics of the written
   motion, which the verdict judges), speed and position limit and the actuator's torque–speed
   envelope; the ZMP margin and the friction ratio while the ground carries at least
-  ``metrics.zmp_force_threshold`` of the weight; N ≥ 0;
+  ``metrics.zmp_force_threshold`` of the weight; N ≥ 0; in the push-off, the same at each tilt
+  scenario (:func:`jumpopt.scenarios.scenario_checks`, the torque the motion needs there);
 * the flight: the joint limits; toe and heel above the plane by the clearance, ramped as the
   NLP's (:func:`jumpopt.ocp.stages.clearance_ramp`);
 * every stage: the **dynamics residual** at the quarter points of each interval: the generalized
@@ -27,6 +28,7 @@ import numpy as np
 from ..metrics import evaluate_samples
 from ..problem import JumpProblem, RefineSettings
 from ..robot import JOINTS, LegModel
+from ..scenarios import scenario_checks
 from ..verdict import CheckSeries, Tolerances, clearance_checks, ground_checks, joint_checks
 from .samples import flight_samples
 from .stages import Stage, StageInterpolant, clearance_ramp
@@ -154,6 +156,13 @@ def _stance(report: MeshReport, problem: JumpProblem, model: LegModel, stage: St
     needs = [series for series in joint_checks(problem, motion, stage.name, tolerances)
              if series.check == "torque_limit"]
     fold(report, stage.name, needs, owners, settings, prefix="motion_")
+    if stage.name == "pushoff":
+        # the same motion at each tilt scenario, with the torque it needs there
+        for index, tilt in enumerate(problem.scenario_tilts):
+            scenario = evaluate_samples(model, tilt, instants, q, qd, qdd)
+            fold(report, stage.name, scenario_checks(model, problem, tilt, scenario,
+                                                     problem.collocation.zmp_margin, tolerances),
+                 owners, settings, prefix=f"tilt{index}.")
     residual_instants, residual_owners = _residual_instants(interpolant)
     q, qd, qdd, tau = interpolant(residual_instants)
     needed = model.evaluate(q, qd, qdd, problem.tilt)["tau"]

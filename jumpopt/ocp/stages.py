@@ -308,6 +308,25 @@ class StageInterpolant:
         return cls(scheme=str(data["scheme"]), **arrays)
 
 
+def _ground_terms(model: LegModel, q, qd, qdd, phi, par):
+    """(N, F_t − μN, −F_t − μN, M − a·N, b·N − M) at tilt ``phi``: the rows of
+    :data:`GROUND_CONSTRAINTS` (see :func:`stance_point_function`), and N."""
+    normal, tangential = model.ground_reaction(q, qd, qdd, phi)
+    _, moment = model.ground_wrench(q, qd, qdd, phi)
+    mu, margin = par["friction"], par["zmp_margin"]
+    toe_offset = margin / ca.cos(phi)
+    heel_offset = model.foot_length - margin / ca.cos(phi)
+    return [normal, tangential - mu * normal, -tangential - mu * normal,
+            moment - toe_offset * normal, heel_offset * normal - moment], normal
+
+
+def _actuator_terms(tau, qd, par):
+    """±τ ± (τ_stall/ω_0)·q̇ − τ_stall (≤ 0: inside the torque–speed envelope), 12 rows."""
+    slope = par["stall_torque"] / par["no_load_speed"]
+    return ca.vertcat(*[sign_tau * tau + sign_qd * slope * qd - par["stall_torque"]
+                        for sign_tau in (1, -1) for sign_qd in (1, -1)])
+
+
 def stance_point_function(model: LegModel, parameters, inverse: bool) -> ca.Function:
     """(q, q̇, q̈, τ, p) → dynamics residual (3), ground terms (5), actuator terms (12), smoothed
     |τ·q̇| (1) at one stance point.
@@ -326,30 +345,73 @@ def stance_point_function(model: LegModel, parameters, inverse: bool) -> ca.Func
         residual = model.inverse_dynamics(q, qd, qdd, phi) - tau
     else:
         residual = qdd - model.forward_dynamics(q, qd, tau, phi)
-    normal, tangential = model.ground_reaction(q, qd, qdd, phi)
-    _, moment = model.ground_wrench(q, qd, qdd, phi)
-    mu, margin = par["friction"], par["zmp_margin"]
-    toe_offset = margin / ca.cos(phi)
-    heel_offset = model.foot_length - margin / ca.cos(phi)
-    ground = ca.vertcat(normal, tangential - mu * normal, -tangential - mu * normal,
-                        moment - toe_offset * normal, heel_offset * normal - moment)
-    slope = par["stall_torque"] / par["no_load_speed"]
-    actuator = ca.vertcat(*[sign_tau * tau + sign_qd * slope * qd - par["stall_torque"]
-                            for sign_tau in (1, -1) for sign_qd in (1, -1)])
+    ground = ca.vertcat(*_ground_terms(model, q, qd, qdd, phi, par)[0])
+    actuator = _actuator_terms(tau, qd, par)
     power = ca.sum1(ca.sqrt((tau * qd) ** 2 + ENERGY_SMOOTHING**2) - ENERGY_SMOOTHING)
     return ca.Function("stance_point", [q, qd, qdd, tau, p], [residual, ground, actuator, power],
                        ["q", "qd", "qdd", "tau", "p"], ["residual", "ground", "actuator", "power"])
+
+
+#: Smoothing of the load deficit (N_1 − N)₊ of a scenario's relaxed ground terms, as a fraction
+#: of M·g.
+LOAD_SMOOTHING = 1e-3
+#: N_1, where a scenario's friction and ZMP rows start to relax, as a fraction of the load
+#: threshold N_0 the verdict judges them above: below N_0 but above N_1 they are still exact, so
+#: that a knot there holds them as the verdict does between the knots, where N crosses N_0.
+LOAD_RELAXATION_START = 0.8
+
+
+def scenario_point_function(model: LegModel, parameters, scenario: int) -> ca.Function:
+    """(q, q̇, q̈, p) → torque terms (6), ground terms (5), actuator terms (12) of the same motion
+    on a plane tilted by the ``scenario``-th entry of the ``tilt_scenarios`` parameter.
+
+    The torque is the inverse dynamics τ_s = H·q̈ + C·q̇ + G(φ_s) (the motion is the plan's; only
+    gravity's direction in the foot's frame changes); its terms are ±τ_s − τ_max ≤ 0. The ground
+    terms are those of :data:`GROUND_CONSTRAINTS` at φ_s, the friction and ZMP rows relaxed while
+    the load is well below the threshold N_0 = threshold·M·g the verdict judges them at: with
+    N_1 = :data:`LOAD_RELAXATION_START`·N_0, r = d²/N_1, d = (N_1 − N_s)₊ (smoothed by
+    :data:`LOAD_SMOOTHING`; r ≤ 0 above N_1, so there the rows are exact or, by a few µm of ZMP,
+    stricter), |F_t| ≤ μ·(N_s + r) and a·N_s − l_foot·r ≤ M_s ≤ b·N_s + l_foot·r. The relaxation
+    grows quadratically below N_1 and reaches μ·N_1 and l_foot·N_1 as N_s → 0. (At a
+    tilt other than the take-off's the ground still carries ≈ M·g·|φ_s − φ| tangentially and a
+    moment ≈ M·g·h·|φ_s − φ| (h the CoM's height) as the normal force vanishes, so the
+    unrelaxed rows could not hold at the knots just before take-off.)
+    """
+    q, qd, qdd = (ca.SX.sym(name, 3) for name in ("q", "qd", "qdd"))
+    p = ca.SX.sym("p", parameters.size)
+    par = parameters.symbolic(p)
+    phi = par["tilt_scenarios"][scenario]
+    tau = model.inverse_dynamics(q, qd, qdd, phi)
+    limit = par["torque_limit"]
+    torque = ca.vertcat(tau - limit, -tau - limit)
+    rows, normal = _ground_terms(model, q, qd, qdd, phi, par)
+    weight = model.total_mass * model.gravity
+    smoothing = LOAD_SMOOTHING * weight
+    start = LOAD_RELAXATION_START * par["load_threshold"] * weight          # N_1 [N]
+    deficit = start - normal
+    short = (deficit + ca.sqrt(deficit**2 + smoothing**2)) / 2          # smoothed (·)₊ [N]
+    relax = (short**2 - smoothing**2 / 4) / start                       # ≤ 0 above N_1 [N]
+    mu = par["friction"]
+    ground = ca.vertcat(rows[0], rows[1] - mu * relax, rows[2] - mu * relax,
+                        rows[3] + model.foot_length * relax, rows[4] + model.foot_length * relax)
+    return ca.Function("scenario_point", [q, qd, qdd, p],
+                       [torque, ground, _actuator_terms(tau, qd, par)],
+                       ["q", "qd", "qdd", "p"], ["torque", "ground", "actuator"])
 
 
 @dataclass
 class StanceStage(Stage):
     """The foot flat on the plane (see the module docstring). ``ground_until_end``: whether the
     ground constraints hold at the last knot too (a landing's; a push-off's last knot is the
-    take-off, where the ground force vanishes by the junction's constraints)."""
+    take-off, where the ground force vanishes by the junction's constraints). ``scenarios``: how
+    many tilt scenarios (the ``tilt_scenarios`` parameter) the same motion must also hold at
+    (:func:`scenario_point_function`): their torque and actuator terms at every point, their
+    ground terms where the stage's own hold."""
 
     actuated: bool = False
     ground_until_end: bool = True
     parameters: object = None
+    scenarios: int = 0
 
     def _points(self, v, p):
         """The stance point function at the knots and (Hermite–Simpson) the midpoints."""
@@ -377,6 +439,29 @@ class StanceStage(Stage):
                 self.add(f"{prefix}{name}", out[1][row, :columns], low, high, self.offset, scale)
             if self.actuated:
                 self.add(f"{prefix}actuator", out[2], -math.inf, 0.0, self.offset, 1.0)
+        for scenario in range(self.scenarios):
+            self._scenario_constraints(v, p, scenario)
+
+    def _scenario_constraints(self, v, p, scenario: int) -> None:
+        """The torque, ground and actuator terms of tilt scenario ``scenario`` (see the class)."""
+        weight = self.model.total_mass * self.model.gravity
+        moment = weight * self.model.foot_length
+        point = scenario_point_function(self.model, self.parameters, scenario)
+        n = self.knots
+        sets = [("", point.map(n)(v["q"], v["qd"], v["qdd"], ca.repmat(p, 1, n)),
+                 self.knots if self.ground_until_end else self.knots - 1)]
+        if self.scheme.has_midpoint:
+            q_mid, qd_mid = self.midpoint_motion(v)
+            sets.append(("mid_", point.map(n - 1)(q_mid, qd_mid, v["qdd_mid"],
+                                                  ca.repmat(p, 1, n - 1)), n - 1))
+        for prefix, out, columns in sets:
+            name = f"{prefix}tilt{scenario}"
+            self.add(f"{name}_torque", out[0], -math.inf, 0.0, self.offset, 1.0)
+            for row, (label, (low, high)) in enumerate(GROUND_CONSTRAINTS.items()):
+                scale = weight if row < 3 else moment
+                self.add(f"{name}_{label}", out[1][row, :columns], low, high, self.offset, scale)
+            if self.actuated:
+                self.add(f"{name}_actuator", out[2], -math.inf, 0.0, self.offset, 1.0)
 
     def energy_term(self, v) -> ca.MX:
         knots, middle = self._powers

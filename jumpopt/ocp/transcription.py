@@ -6,7 +6,8 @@ last knot, the junction controls into the next stage). The constraints are order
 each knot's transitions first. That is the structure FATROP detects; IPOPT solves the same NLP.
 
 Everything a sweep varies (tilt, take-off speed, μ, margin, rate limit, momentum target, actuator
-envelope, term weights, the flight's targets) is an NLP *parameter*, and every limit a variable
+envelope, term weights, the flight's targets, the tilt scenarios and the torque limits they are held
+to) is an NLP *parameter*, and every other limit a variable
 bound, so one built NLP serves a whole sweep. What forces a rebuild is the :class:`Structure`,
 which includes each stage's mesh.
 """
@@ -34,7 +35,7 @@ from .stages import FlightStage, Stage, StageInterpolant, StageSymbols, StanceSt
 PARAMETERS = (("tilt", 1), ("takeoff_velocity", 1), ("takeoff_velocity_y", 1), ("friction", 1),
               ("zmp_margin", 1), ("torque_rate_limit", 1), ("takeoff_momentum", 1),
               ("stall_torque", 3), ("no_load_speed", 3), ("landing_height", 1), ("heel_lift", 1),
-              ("cog_margin", 1), ("clearance", 1))
+              ("cog_margin", 1), ("clearance", 1), ("torque_limit", 3), ("load_threshold", 1))
 
 
 @dataclass(frozen=True)
@@ -50,6 +51,7 @@ class Structure:
     actuated: bool
     solver: str
     jit: bool
+    scenarios: int = 0                  # how many tilt scenarios (their tilts are parameters)
 
     @classmethod
     def of(cls, problem: JumpProblem, meshes: tuple[Mesh, ...] | None = None) -> Structure:
@@ -68,7 +70,7 @@ class Structure:
             dynamics=settings.dynamics,
             terms=tuple(t for t in OBJECTIVE_TERMS if t in settings.objective_weights),
             actuated=all(link.actuator is not None for link in problem.robot.links),
-            solver=settings.solver, jit=settings.jit)
+            solver=settings.solver, jit=settings.jit, scenarios=len(problem.scenario_tilts))
 
     def key(self) -> str:
         return hashlib.sha256(json.dumps(asdict(self), sort_keys=True).encode()).hexdigest()[:16]
@@ -81,12 +83,15 @@ def stage_knots(problem: JumpProblem) -> tuple[int, ...]:
     return tuple(counts[name] for name in problem.phases)
 
 
-def parameter_layout(terms: tuple[str, ...]) -> Layout:
-    """Layout of the NLP parameter vector (physical units, no scaling)."""
+def parameter_layout(terms: tuple[str, ...], scenarios: int = 0) -> Layout:
+    """Layout of the NLP parameter vector (physical units, no scaling): :data:`PARAMETERS`, the
+    term weights, and the ``scenarios`` tilt scenarios (``tilt_scenarios``) when there are any."""
     layout = Layout()
     for name, rows in PARAMETERS:
         layout.add(name, rows)
     layout.add("weights", len(terms))
+    if scenarios:
+        layout.add("tilt_scenarios", scenarios)
     return layout
 
 
@@ -99,7 +104,7 @@ class Transcription:
 
     def __init__(self, model: LegModel, structure: Structure):
         self.model, self.structure = model, structure
-        self.parameters = parameter_layout(structure.terms)
+        self.parameters = parameter_layout(structure.terms, structure.scenarios)
         self.stages = self._stages()
         self.junctions = junctions_of(self.stages)
         self.variables = self._variable_layout()
@@ -133,7 +138,8 @@ class Transcription:
             else:
                 stage = StanceStage(**common, actuated=s.actuated,
                                     ground_until_end=name != "pushoff",
-                                    parameters=self.parameters)
+                                    parameters=self.parameters,
+                                    scenarios=s.scenarios if name == "pushoff" else 0)
             stages.append(stage)
             offset += stage.knots
         return stages
@@ -281,6 +287,7 @@ def parameter_vector(transcription: Transcription, problem: JumpProblem) -> np.n
     actuated = all(link.actuator is not None for link in links)
     weights = settings.objective_weights
     flight = problem.flight
+    scenarios = {"tilt_scenarios": list(problem.scenario_tilts)} if problem.scenario_tilts else {}
     return transcription.parameters.pack({
         "tilt": problem.tilt, "takeoff_velocity": problem.takeoff_velocity,
         "takeoff_velocity_y": problem.takeoff_velocity_y, "friction": problem.friction_coefficient,
@@ -292,4 +299,6 @@ def parameter_vector(transcription: Transcription, problem: JumpProblem) -> np.n
         "heel_lift": problem.robot.foot.length * math.sin(flight.attitude_tolerance),
         "cog_margin": flight.cog_margin, "clearance": flight.clearance,
         "weights": [weights[name] for name in transcription.structure.terms],
+        "torque_limit": [link.limits.torque for link in links],
+        "load_threshold": problem.metrics.zmp_force_threshold, **scenarios,
     })
