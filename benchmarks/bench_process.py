@@ -19,10 +19,14 @@ reference:
 
 Run from the repository root: ``python benchmarks/bench_process.py [--repeats 5]
 [--sweep-repeats 3] [--before CHECKOUT] [--json results/benchmarks/bench_process.json]``, where
-``--before`` names a checkout of an earlier commit whose ``jumpopt solve`` is timed as well (run
-from that folder, so it imports that code; e.g. ``git worktree add --detach /tmp/before 7687dfc``).
+``--before`` names a checkout of an earlier commit whose ``jumpopt solve`` is timed as well, with
+an empty and a filled solver cache (run from that folder, so it imports that code; e.g.
+``git worktree add --detach /tmp/before 7687dfc``).
 The machine (CPU, cores) and its load average before and after are printed and stored: other
-processes inflate the times.
+processes inflate the times. Every timed process keeps Python's bytecode in the scratch folder
+(``PYTHONPYCACHEPREFIX``, as an installed package has its ``.pyc`` files; the untimed first runs
+fill it), whatever the calling shell sets; one row times the solve without a bytecode cache
+(``PYTHONDONTWRITEBYTECODE=1``: every process compiles jumpopt's sources, about 0.3 s).
 """
 
 from __future__ import annotations
@@ -52,10 +56,23 @@ def machine() -> dict[str, object]:
             "load_average": list(os.getloadavg())}
 
 
-def process_time(command: list[str], cache: Path, cwd: Path = REPO) -> float:
+#: Where the timed processes keep their bytecode (set by :func:`main`): Python's own cache, as an
+#: installed package has it, in the scratch folder instead of the repository; None: no bytecode
+#: cache (``PYTHONDONTWRITEBYTECODE``), every process compiling jumpopt's sources again.
+BYTECODE: dict[str, Path | None] = {"prefix": None}
+
+
+def process_time(command: list[str], cache: Path, cwd: Path = REPO,
+                 bytecode: bool = True) -> float:
     """Wall time [s] of one process run in ``cwd`` (default: this repository) with solver cache
-    ``cache``."""
+    ``cache``; ``bytecode``: with Python's bytecode cache (see :data:`BYTECODE`)."""
     env = {**os.environ, CACHE_VARIABLE: str(cache)}
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    env.pop("PYTHONPYCACHEPREFIX", None)
+    if bytecode and BYTECODE["prefix"] is not None:
+        env["PYTHONPYCACHEPREFIX"] = str(BYTECODE["prefix"])
+    else:
+        env["PYTHONDONTWRITEBYTECODE"] = "1"
     start = time.perf_counter()
     subprocess.run(command, cwd=cwd, env=env, check=True, capture_output=True)
     return time.perf_counter() - start
@@ -102,10 +119,16 @@ def process_figures(scratch: Path, repeats: int, before: Path | None) -> dict[st
         "jumpopt solve case03, empty cache": lambda: process_time(solve, empty()),
         "jumpopt solve case03, filled cache": lambda: process_time(solve, filled),
         "jumpopt solve case03 (jit), filled cache": lambda: process_time(compiled, filled),
+        "jumpopt solve case03, filled cache, no bytecode cache": lambda: process_time(
+            solve, filled, bytecode=False),
     }
     if before is not None:
-        configurations[f"jumpopt solve case03, code of {before}"] = lambda: process_time(
-            solve, scratch / f"before{next(counter)}", cwd=before)
+        before_filled = scratch / "before_filled"
+        process_time(solve, before_filled, cwd=before)              # fill it once, untimed
+        configurations[f"jumpopt solve case03, code of {before}, empty cache"] = \
+            lambda: process_time(solve, scratch / f"before{next(counter)}", cwd=before)
+        configurations[f"jumpopt solve case03, code of {before}, filled cache"] = \
+            lambda: process_time(solve, before_filled, cwd=before)
     return interleaved(configurations, repeats)
 
 
@@ -188,6 +211,7 @@ def main() -> None:
     before = machine()
     with tempfile.TemporaryDirectory() as folder:
         scratch = Path(folder)
+        BYTECODE["prefix"] = scratch / "pycache"
         processes = process_figures(scratch, args.repeats, args.before)
         preparation = preparation_figures(scratch, args.repeats)
         sweeps = sweep_figures(scratch, args.sweep_repeats)

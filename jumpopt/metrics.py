@@ -341,7 +341,16 @@ def dense_instants(t: np.ndarray, samples: int = DENSE_SAMPLES) -> np.ndarray:
     extra = extra[(extra > t[0]) & (extra < t[-1])]
     upper = np.clip(np.searchsorted(t, extra), 1, len(t) - 1)
     nearest = np.minimum(np.abs(extra - t[upper - 1]), np.abs(t[upper] - extra))
-    return np.union1d(t, extra[nearest > 1e-9 * float(t[-1] - t[0])])
+    return sorted_union(t, extra[nearest > 1e-9 * float(t[-1] - t[0])])
+
+
+def sorted_union(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The sorted distinct values of ``a`` and ``b`` (as :func:`numpy.union1d`, which imports
+    ``numpy.ma`` on its first call: 50 ms of a process that plans once)."""
+    values = np.sort(np.concatenate([np.ravel(a), np.ravel(b)]))
+    if values.size == 0:
+        return values
+    return values[np.concatenate(([True], values[1:] != values[:-1]))]
 
 
 def evaluate_dense(model: LegModel, phi: float, motion: Motion, instants: np.ndarray,
@@ -359,7 +368,7 @@ def evaluate_dense(model: LegModel, phi: float, motion: Motion, instants: np.nda
                                  settings.zmp_force_threshold * model.total_mass * model.gravity)
     if crossings.size == 0:
         return dense
-    instants = np.union1d(instants, crossings)
+    instants = sorted_union(instants, crossings)
     return evaluate_samples(model, phi, instants, *motion(instants))
 
 

@@ -35,6 +35,7 @@ from pydantic import Field, field_validator, model_validator
 from .errors import RobotError
 from .plane import normal as plane_normal
 from .plane import normal_tangential, sole_angle
+from .solvercache import functions as cached_functions
 from .validation import Angle, StrictModel, load_yaml_mapping, validate
 
 #: Joint names of the three actuated joints, in chain order (paper: θ3, θ4, θ5).
@@ -154,6 +155,15 @@ class RobotSpec(StrictModel):
         """A short hash of the physical content, to tell whether a saved plan matches this robot."""
         payload = json.dumps(self.model_dump(mode="json"), sort_keys=True)
         return hashlib.sha256(payload.encode()).hexdigest()[:16]
+
+    def dynamics_fingerprint(self) -> str:
+        """A short hash of what the robot's dynamics depend on: everything but the joints' limits
+        and actuators (which are bounds and parameters of an NLP, not part of its functions)."""
+        robot = self.model_dump(mode="json")
+        for link in robot["links"]:
+            link.pop("limits")
+            link.pop("actuator")
+        return hashlib.sha256(json.dumps(robot, sort_keys=True).encode()).hexdigest()[:16]
 
 
 def resolve_robot_path(reference: str, relative_to: Path | None = None) -> Path:
@@ -372,70 +382,10 @@ class LegModel:
         self.gravity = spec.gravity
         self.foot_length = spec.foot.length
         self._maps: dict[int, ca.Function] = {}
-        self._build_fixed_base()
-
-    # -- construction ----------------------------------------------------------------------
-    def _build_fixed_base(self) -> None:
-        q, qd, qdd = ca.SX.sym("q", 3), ca.SX.sym("qd", 3), ca.SX.sym("qdd", 3)
-        tau, phi = ca.SX.sym("tau", 3), ca.SX.sym("phi")
-        chain = _chain(self.spec, ca.SX.zeros(2), sole_angle(phi), q)
-        mech = _mechanics(self.spec, chain, q, qd)
-        foot, still = ca.vertcat(0, 0, sole_angle(phi)), ca.SX.zeros(3)
-        dynamics = _newton_euler(self.spec, foot, still, still, q, qd, qdd)
-        torque, force, moment = dynamics.tau, dynamics.force, dynamics.moment
-        mass_matrix = ca.jacobian(torque, qdd)            # τ is linear in q̈: exactly H(q)
-        at_rest = _newton_euler(self.spec, foot, still, still, q, still, still)
-        unaccelerated = _newton_euler(self.spec, foot, still, still, q, qd, still)
-        bias = unaccelerated.tau - at_rest.tau            # C(q, q̇)·q̇
-        gravity_torque = at_rest.tau                      # G(q)
-        normal, tangential = normal_tangential(force[0], force[1], phi)
-        zmp_y = -moment * ca.cos(phi) / normal
-
-        def fn(name, inputs, outputs, in_names, out_names):
-            return ca.Function(name, inputs, outputs, in_names, out_names)
-
-        q_phi, q_qd_phi = [q, phi], [q, qd, phi]
-        full = [q, qd, qdd, phi]
-        self.joint_positions = fn("joint_positions", q_phi, [chain.joints], ["q", "phi"], ["p"])
-        self.link_coms = fn("link_coms", q_phi, [chain.coms], ["q", "phi"], ["c"])
-        self.link_angles = fn("link_angles", q_phi, [chain.angles], ["q", "phi"], ["a"])
-        self.com = fn("com", q_phi, [mech.com], ["q", "phi"], ["com"])
-        self.com_jacobian = fn("com_jacobian", q_phi, [ca.jacobian(mech.com, q)],
-                               ["q", "phi"], ["J"])
-        self.com_velocity = fn("com_velocity", q_qd_phi, [mech.com_velocity],
-                               ["q", "qd", "phi"], ["v"])
-        self.com_acceleration = fn("com_acceleration", full, [dynamics.com_acceleration],
-                                   ["q", "qd", "qdd", "phi"], ["a"])
-        self.mass_matrix = fn("mass_matrix", q_phi, [mass_matrix], ["q", "phi"], ["H"])
-        self.coriolis_matrix = fn("coriolis_matrix", q_qd_phi,
-                                  [_christoffel(mass_matrix, q, qd)], ["q", "qd", "phi"], ["C"])
-        self.coriolis = fn("coriolis", q_qd_phi, [bias], ["q", "qd", "phi"], ["Cqd"])
-        self.gravity_torque = fn("gravity", q_phi, [gravity_torque], ["q", "phi"], ["G"])
-        self.inverse_dynamics = fn("inverse_dynamics", full, [torque],
-                                   ["q", "qd", "qdd", "phi"], ["tau"])
-        self.forward_dynamics = fn(
-            "forward_dynamics", [q, qd, tau, phi],
-            [ca.solve(mass_matrix, tau - unaccelerated.tau)],
-            ["q", "qd", "tau", "phi"], ["qdd"])
-        self.momentum = fn("momentum", q_qd_phi, [mech.momentum], ["q", "qd", "phi"], ["L"])
-        self.inertia_com = fn("inertia_com", q_phi, [mech.inertia_com], ["q", "phi"], ["I"])
-        self.ground_wrench = fn("ground_wrench", full, [force, moment],
-                                ["q", "qd", "qdd", "phi"], ["force", "moment"])
-        self.ground_reaction = fn("ground_reaction", full, [normal, tangential],
-                                  ["q", "qd", "qdd", "phi"], ["normal", "tangential"])
-        self.zmp_y = fn("zmp_y", full, [zmp_y], ["q", "qd", "qdd", "phi"], ["zmp_y"])
-        self.energy = fn("energy", q_qd_phi, [mech.kinetic, mech.potential],
-                         ["q", "qd", "phi"], ["kinetic", "potential"])
-        values = {
-            "tau": torque, "com": mech.com, "com_velocity": mech.com_velocity,
-            "com_acceleration": dynamics.com_acceleration, "momentum": mech.momentum,
-            "inertia_com": mech.inertia_com, "ground_force": force, "ground_moment": moment,
-            "grf_normal": normal, "grf_tangential": tangential, "zmp_y": zmp_y,
-            "ankle": chain.joints[:, 2], "kinetic_energy": mech.kinetic,
-            "potential_energy": mech.potential,
-        }
-        stacked = ca.vertcat(*[values[name] for name, _ in EVALUATION_OUTPUTS])
-        self._evaluate = fn("evaluate", full, [stacked], ["q", "qd", "qdd", "phi"], ["out"])
+        functions = cached_functions(f"fixed-base leg {spec.dynamics_fingerprint()}",
+                                     FIXED_BASE_FUNCTIONS, lambda: _fixed_base_functions(spec))
+        for name, function in functions.items():
+            setattr(self, name, function)
 
     @functools.cached_property
     def floating(self) -> FloatingBase:
@@ -470,6 +420,82 @@ class LegModel:
         return -self.foot_length * abs(math.cos(phi)), 0.0
 
 
+#: The functions of :class:`LegModel`, by attribute name (``_evaluate`` stacks
+#: :data:`EVALUATION_OUTPUTS`).
+FIXED_BASE_FUNCTIONS = (
+    "joint_positions", "link_coms", "link_angles", "com", "com_jacobian", "com_velocity",
+    "com_acceleration", "mass_matrix", "coriolis_matrix", "coriolis", "gravity_torque",
+    "inverse_dynamics", "forward_dynamics", "momentum", "inertia_com", "ground_wrench",
+    "ground_reaction", "zmp_y", "energy", "_evaluate")
+
+
+def _fixed_base_functions(spec: RobotSpec) -> dict[str, ca.Function]:
+    """Build the functions of :data:`FIXED_BASE_FUNCTIONS` (symbolic Newton–Euler passes: about
+    0.1 s, ten times what loading them from the cache costs)."""
+    q, qd, qdd = ca.SX.sym("q", 3), ca.SX.sym("qd", 3), ca.SX.sym("qdd", 3)
+    tau, phi = ca.SX.sym("tau", 3), ca.SX.sym("phi")
+    chain = _chain(spec, ca.SX.zeros(2), sole_angle(phi), q)
+    mech = _mechanics(spec, chain, q, qd)
+    foot, still = ca.vertcat(0, 0, sole_angle(phi)), ca.SX.zeros(3)
+    dynamics = _newton_euler(spec, foot, still, still, q, qd, qdd)
+    torque, force, moment = dynamics.tau, dynamics.force, dynamics.moment
+    mass_matrix = ca.jacobian(torque, qdd)            # τ is linear in q̈: exactly H(q)
+    at_rest = _newton_euler(spec, foot, still, still, q, still, still)
+    unaccelerated = _newton_euler(spec, foot, still, still, q, qd, still)
+    bias = unaccelerated.tau - at_rest.tau            # C(q, q̇)·q̇
+    gravity_torque = at_rest.tau                      # G(q)
+    normal, tangential = normal_tangential(force[0], force[1], phi)
+    zmp_y = -moment * ca.cos(phi) / normal
+
+    def fn(name, inputs, outputs, in_names, out_names):
+        return ca.Function(name, inputs, outputs, in_names, out_names)
+
+    out: dict[str, ca.Function] = {}
+    q_phi, q_qd_phi = [q, phi], [q, qd, phi]
+    full = [q, qd, qdd, phi]
+    out["joint_positions"] = fn("joint_positions", q_phi, [chain.joints], ["q", "phi"], ["p"])
+    out["link_coms"] = fn("link_coms", q_phi, [chain.coms], ["q", "phi"], ["c"])
+    out["link_angles"] = fn("link_angles", q_phi, [chain.angles], ["q", "phi"], ["a"])
+    out["com"] = fn("com", q_phi, [mech.com], ["q", "phi"], ["com"])
+    out["com_jacobian"] = fn("com_jacobian", q_phi, [ca.jacobian(mech.com, q)],
+                             ["q", "phi"], ["J"])
+    out["com_velocity"] = fn("com_velocity", q_qd_phi, [mech.com_velocity],
+                             ["q", "qd", "phi"], ["v"])
+    out["com_acceleration"] = fn("com_acceleration", full, [dynamics.com_acceleration],
+                                 ["q", "qd", "qdd", "phi"], ["a"])
+    out["mass_matrix"] = fn("mass_matrix", q_phi, [mass_matrix], ["q", "phi"], ["H"])
+    out["coriolis_matrix"] = fn("coriolis_matrix", q_qd_phi,
+                                [_christoffel(mass_matrix, q, qd)], ["q", "qd", "phi"], ["C"])
+    out["coriolis"] = fn("coriolis", q_qd_phi, [bias], ["q", "qd", "phi"], ["Cqd"])
+    out["gravity_torque"] = fn("gravity", q_phi, [gravity_torque], ["q", "phi"], ["G"])
+    out["inverse_dynamics"] = fn("inverse_dynamics", full, [torque],
+                                 ["q", "qd", "qdd", "phi"], ["tau"])
+    out["forward_dynamics"] = fn(
+        "forward_dynamics", [q, qd, tau, phi],
+        [ca.solve(mass_matrix, tau - unaccelerated.tau)],
+        ["q", "qd", "tau", "phi"], ["qdd"])
+    out["momentum"] = fn("momentum", q_qd_phi, [mech.momentum], ["q", "qd", "phi"], ["L"])
+    out["inertia_com"] = fn("inertia_com", q_phi, [mech.inertia_com], ["q", "phi"], ["I"])
+    out["ground_wrench"] = fn("ground_wrench", full, [force, moment],
+                              ["q", "qd", "qdd", "phi"], ["force", "moment"])
+    out["ground_reaction"] = fn("ground_reaction", full, [normal, tangential],
+                                ["q", "qd", "qdd", "phi"], ["normal", "tangential"])
+    out["zmp_y"] = fn("zmp_y", full, [zmp_y], ["q", "qd", "qdd", "phi"], ["zmp_y"])
+    out["energy"] = fn("energy", q_qd_phi, [mech.kinetic, mech.potential],
+                       ["q", "qd", "phi"], ["kinetic", "potential"])
+    values = {
+        "tau": torque, "com": mech.com, "com_velocity": mech.com_velocity,
+        "com_acceleration": dynamics.com_acceleration, "momentum": mech.momentum,
+        "inertia_com": mech.inertia_com, "ground_force": force, "ground_moment": moment,
+        "grf_normal": normal, "grf_tangential": tangential, "zmp_y": zmp_y,
+        "ankle": chain.joints[:, 2], "kinetic_energy": mech.kinetic,
+        "potential_energy": mech.potential,
+    }
+    stacked = ca.vertcat(*[values[name] for name, _ in EVALUATION_OUTPUTS])
+    out["_evaluate"] = fn("evaluate", full, [stacked], ["q", "qd", "qdd", "phi"], ["out"])
+    return out
+
+
 class FloatingBase:
     """The leg as a free-floating planar chain, for the flight phase.
 
@@ -491,39 +517,55 @@ class FloatingBase:
     """
 
     def __init__(self, spec: RobotSpec):
-        Q, dQ, ddQ = ca.SX.sym("Q", 6), ca.SX.sym("dQ", 6), ca.SX.sym("ddQ", 6)
-        tau, phi = ca.SX.sym("tau", 3), ca.SX.sym("phi")
-        chain = _chain(spec, Q[:2], Q[2], Q[3:])
-        mech = _mechanics(spec, chain, Q, dQ)
-        dynamics = _newton_euler(spec, Q[:3], dQ[:3], ddQ[:3], Q[3:], dQ[3:], ddQ[3:])
-        generalized = ca.vertcat(dynamics.force, dynamics.moment, dynamics.tau)
-        mass_matrix = ca.jacobian(generalized, ddQ)
-        free = _newton_euler(spec, Q[:3], dQ[:3], ca.SX.zeros(3), Q[3:], dQ[3:], ca.SX.zeros(3))
-        bias = ca.vertcat(free.force, free.moment, free.tau)
-        toe = Q[:2]
-        heel = toe + spec.foot.length * ca.vertcat(ca.cos(Q[2]), ca.sin(Q[2]))
-        normal = plane_normal(phi)
-        self.inverse_dynamics = ca.Function("floating_inverse_dynamics", [Q, dQ, ddQ],
-                                            [generalized], ["Q", "dQ", "ddQ"], ["forces"])
-        self.mass_matrix = ca.Function("floating_mass_matrix", [Q], [mass_matrix], ["Q"], ["H"])
-        self.bias = ca.Function("floating_bias", [Q, dQ], [bias], ["Q", "dQ"], ["b"])
-        self.forward_dynamics = ca.Function(
-            "floating_forward_dynamics", [Q, dQ, tau],
-            [ca.solve(mass_matrix, ca.vertcat(ca.SX.zeros(3), tau) - bias)],
-            ["Q", "dQ", "tau"], ["ddQ"])
-        self.com = ca.Function("floating_com", [Q], [mech.com], ["Q"], ["com"])
-        self.com_velocity = ca.Function("floating_com_velocity", [Q, dQ], [mech.com_velocity],
-                                        ["Q", "dQ"], ["v"])
-        self.momentum = ca.Function("floating_momentum", [Q, dQ], [mech.momentum], ["Q", "dQ"],
-                                    ["L"])
-        self.energy = ca.Function("floating_energy", [Q, dQ], [mech.kinetic, mech.potential],
-                                  ["Q", "dQ"], ["kinetic", "potential"])
-        self.joint_positions = ca.Function("floating_joint_positions", [Q], [chain.joints],
-                                           ["Q"], ["p"])
-        self.sole = ca.Function("floating_sole", [Q], [ca.horzcat(toe, heel)], ["Q"], ["sole"])
-        self.plane_heights = ca.Function(
-            "floating_plane_heights", [Q, phi],
-            [ca.vertcat(ca.dot(normal, toe), ca.dot(normal, heel))], ["Q", "phi"], ["heights"])
+        functions = cached_functions(f"floating leg {spec.dynamics_fingerprint()}",
+                                     FLOATING_FUNCTIONS, lambda: _floating_functions(spec))
+        for name, function in functions.items():
+            setattr(self, name, function)
+
+
+#: The functions of :class:`FloatingBase`, by attribute name.
+FLOATING_FUNCTIONS = ("inverse_dynamics", "mass_matrix", "bias", "forward_dynamics", "com",
+                      "com_velocity", "momentum", "energy", "joint_positions", "sole",
+                      "plane_heights")
+
+
+def _floating_functions(spec: RobotSpec) -> dict[str, ca.Function]:
+    """Build the functions of :data:`FLOATING_FUNCTIONS` (symbolic Newton–Euler passes)."""
+    Q, dQ, ddQ = ca.SX.sym("Q", 6), ca.SX.sym("dQ", 6), ca.SX.sym("ddQ", 6)
+    tau, phi = ca.SX.sym("tau", 3), ca.SX.sym("phi")
+    chain = _chain(spec, Q[:2], Q[2], Q[3:])
+    mech = _mechanics(spec, chain, Q, dQ)
+    dynamics = _newton_euler(spec, Q[:3], dQ[:3], ddQ[:3], Q[3:], dQ[3:], ddQ[3:])
+    generalized = ca.vertcat(dynamics.force, dynamics.moment, dynamics.tau)
+    mass_matrix = ca.jacobian(generalized, ddQ)
+    free = _newton_euler(spec, Q[:3], dQ[:3], ca.SX.zeros(3), Q[3:], dQ[3:], ca.SX.zeros(3))
+    bias = ca.vertcat(free.force, free.moment, free.tau)
+    toe = Q[:2]
+    heel = toe + spec.foot.length * ca.vertcat(ca.cos(Q[2]), ca.sin(Q[2]))
+    normal = plane_normal(phi)
+    out: dict[str, ca.Function] = {}
+    out["inverse_dynamics"] = ca.Function("floating_inverse_dynamics", [Q, dQ, ddQ],
+                                          [generalized], ["Q", "dQ", "ddQ"], ["forces"])
+    out["mass_matrix"] = ca.Function("floating_mass_matrix", [Q], [mass_matrix], ["Q"], ["H"])
+    out["bias"] = ca.Function("floating_bias", [Q, dQ], [bias], ["Q", "dQ"], ["b"])
+    out["forward_dynamics"] = ca.Function(
+        "floating_forward_dynamics", [Q, dQ, tau],
+        [ca.solve(mass_matrix, ca.vertcat(ca.SX.zeros(3), tau) - bias)],
+        ["Q", "dQ", "tau"], ["ddQ"])
+    out["com"] = ca.Function("floating_com", [Q], [mech.com], ["Q"], ["com"])
+    out["com_velocity"] = ca.Function("floating_com_velocity", [Q, dQ], [mech.com_velocity],
+                                      ["Q", "dQ"], ["v"])
+    out["momentum"] = ca.Function("floating_momentum", [Q, dQ], [mech.momentum], ["Q", "dQ"],
+                                  ["L"])
+    out["energy"] = ca.Function("floating_energy", [Q, dQ], [mech.kinetic, mech.potential],
+                                ["Q", "dQ"], ["kinetic", "potential"])
+    out["joint_positions"] = ca.Function("floating_joint_positions", [Q], [chain.joints],
+                                         ["Q"], ["p"])
+    out["sole"] = ca.Function("floating_sole", [Q], [ca.horzcat(toe, heel)], ["Q"], ["sole"])
+    out["plane_heights"] = ca.Function(
+        "floating_plane_heights", [Q, phi],
+        [ca.vertcat(ca.dot(normal, toe), ca.dot(normal, heel))], ["Q", "phi"], ["heights"])
+    return out
 
 
 @functools.lru_cache(maxsize=8)

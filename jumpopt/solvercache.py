@@ -111,6 +111,24 @@ def solver(structure: str, nlp: dict[str, ca.MX], plugin: str, options: dict[str
     return _whole_solver(structure, nlp, plugin, {**options, **structure_options})
 
 
+def functions(structure: str, names: tuple[str, ...],
+              build: Callable[[], dict[str, ca.Function]]) -> dict[str, ca.Function]:
+    """The CasADi functions ``build`` makes (by name, exactly ``names``), loaded from the disk
+    cache when an entry of the key ``structure`` holds them, else built and stored.
+
+    For functions that cost more to build than to load and that need no check against an NLP
+    (the robot model's: ``structure`` must then name everything they depend on). Their entries
+    are kept in the subfolder ``functions`` of :func:`cache_folder`, apart from the solvers'."""
+    key = entry_key(structure + "|" + ",".join(names), "functions", False)
+    folder = cache_folder() / "functions"
+    loaded = _load_functions(folder, key)
+    if loaded is not None and len(loaded) == len(names):
+        return dict(zip(names, loaded, strict=True))
+    built = build()
+    _store_functions(folder, key, [built[name] for name in names])
+    return built
+
+
 def clear_memory() -> None:
     """Forget the solvers kept in this process (the disk cache stays)."""
     _derivatives.clear()
@@ -205,8 +223,7 @@ def _agrees_at_probe(nlp: dict[str, ca.MX], loaded: ca.Function, compiled: bool)
     sizes = [reference.sparsity_in(i).shape for i in range(2)]
     if [loaded.sparsity_in(i).shape for i in range(min(loaded.n_in(), 2))] != sizes:
         return False
-    rng = np.random.default_rng(20_240_601)
-    point = [ca.DM(rng.uniform(0.2, 0.8, shape[0])) for shape in sizes]
+    point = [ca.DM(_probe(shape[0])) for shape in sizes]
     expected = [np.asarray(value).ravel() for value in reference.call(point)]
     got = [np.asarray(value).ravel() for value in loaded.call(point)]
     if compiled:
@@ -214,6 +231,12 @@ def _agrees_at_probe(nlp: dict[str, ca.MX], loaded: ca.Function, compiled: bool)
     return len(got) == len(expected) and all(
         a.shape == b.shape and np.allclose(a, b, rtol=1e-8, atol=1e-10, equal_nan=True)
         for a, b in zip(expected, got, strict=True))
+
+
+def _probe(size: int) -> np.ndarray:
+    """A fixed, irregular point in [0.2, 0.8)^size (the golden-ratio sequence; no numpy.random,
+    whose import costs a process that plans once 10 ms)."""
+    return 0.2 + 0.6 * np.modf(np.arange(1, size + 1) * 0.6180339887498949)[0]
 
 
 # -- entries on disk ------------------------------------------------------------------------------

@@ -45,6 +45,9 @@ MAX_EXPANDED_NODES = 100_000
 MAX_EXPANDED_CHARS = 2_000_000
 #: An error message is cut to this many characters (a value quoted in it may be long).
 MAX_MESSAGE = 400
+#: The YAML parser: libyaml's (C) where PyYAML was built with it, else the pure-Python one (the
+#: same events, nodes, marks and errors; the C one reads a problem file about 10 times faster).
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 def _short(text: str, limit: int = 120) -> str:
@@ -58,7 +61,7 @@ def _line(node_or_event: Any) -> int:
 
 def _check_depth(text: str, path: Path) -> None:
     """Refuse nesting deeper than :data:`MAX_DEPTH` (read as events, without recursion)."""
-    loader = yaml.SafeLoader(text)
+    loader = _LOADER(text)
     depth = 0
     try:
         while loader.check_event():
@@ -122,7 +125,7 @@ def _check_nodes(root: yaml.Node, path: Path) -> None:
 def parse_yaml(text: str, path: Path) -> Any:
     """The data of one YAML document, checked against the caps above before it is built."""
     _check_depth(text, path)
-    loader = yaml.SafeLoader(text)
+    loader = _LOADER(text)
     try:
         root = loader.get_single_node()
         if root is None:

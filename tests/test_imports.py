@@ -10,9 +10,10 @@ import pytest
 
 from conftest import PROBLEMS, REPO
 
-#: Modules no push-off solve needs.
+#: Modules no push-off solve needs (numpy's masked arrays and random generators: 60 ms).
 NOT_FOR_A_SOLVE = {"matplotlib", "mujoco", "scipy", "pinocchio", "dask", "pandas",
-                   "jumpopt.sim", "jumpopt.sweep", "jumpopt.plots", "jumpopt.compare"}
+                   "jumpopt.sim", "jumpopt.sweep", "jumpopt.plots", "jumpopt.compare",
+                   "numpy.ma", "numpy.random"}
 
 
 def imported(*arguments: str) -> set[str]:

@@ -124,6 +124,27 @@ def test_a_corrupt_entry_is_rebuilt(cache, builds, damage):
     assert solvercache._entry_payload(cache, rebuilt["key"], ".casadi") is not None
 
 
+def test_the_robot_model_is_loaded_as_built_and_rebuilt_when_its_entry_is_damaged(
+        cache, monkeypatch):
+    from jumpopt import robot
+
+    count = []
+    real = robot._fixed_base_functions
+    monkeypatch.setattr(robot, "_fixed_base_functions",
+                        lambda spec: count.append(1) or real(spec))
+    spec = problem().robot
+    point = ([0.3, -1.1, 0.9], [1.0, -2.0, 0.5], [3.0, 1.0, -4.0], 0.2)
+    built = robot.LegModel(spec).evaluate(*point)
+    loaded = robot.LegModel(spec).evaluate(*point)
+    assert len(count) == 1                               # the second one was loaded
+    assert all((built[name] == loaded[name]).all() for name in built)
+    header, data = entry(cache / "functions")
+    _truncate(header, data)
+    rebuilt = robot.LegModel(spec).evaluate(*point)
+    assert len(count) == 2
+    assert all((built[name] == rebuilt[name]).all() for name in built)
+
+
 def test_an_entry_of_another_nlp_under_the_same_key_is_rebuilt(cache, builds):
     f_one, _ = solve_tiny(solvercache.solver("tiny", tiny_nlp(1.0), "ipopt", IPOPT))
     solvercache.clear_memory()

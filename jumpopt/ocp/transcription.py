@@ -55,15 +55,10 @@ class Structure:
     def of(cls, problem: JumpProblem, meshes: tuple[Mesh, ...] | None = None) -> Structure:
         """The structure of ``problem``, on uniform meshes of its knot counts unless given."""
         settings = problem.collocation
-        robot = problem.robot.model_dump(mode="json")
-        for link in robot["links"]:
-            link.pop("limits")
-            link.pop("actuator")
-        payload = json.dumps(robot, sort_keys=True)
         if meshes is None:
             meshes = tuple(Mesh.uniform(knots) for knots in stage_knots(problem))
         return cls(
-            robot=hashlib.sha256(payload.encode()).hexdigest()[:16], phases=tuple(problem.phases),
+            robot=problem.robot.dynamics_fingerprint(), phases=tuple(problem.phases),
             meshes=tuple(mesh.fractions for mesh in meshes), scheme=settings.scheme,
             dynamics=settings.dynamics,
             terms=tuple(t for t in OBJECTIVE_TERMS if t in settings.objective_weights),
