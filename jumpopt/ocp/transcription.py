@@ -6,9 +6,9 @@ last knot, the junction controls into the next stage). The constraints are order
 each knot's transitions first. That is the structure FATROP detects; IPOPT solves the same NLP.
 
 Everything a sweep varies (tilt, take-off speed, μ, margin, rate limit, momentum target, actuator
-envelope, term weights, the flight's targets, the tilt scenarios and the torque limits they are held
-to) is an NLP *parameter*, and every other limit a variable
-bound, so one built NLP serves a whole sweep. What forces a rebuild is the :class:`Structure`,
+envelope, term weights, the flight's targets, the tilt scenarios' tilts and the torque limits
+they are held to) is an NLP *parameter*, and every other limit a variable bound, so one built
+NLP serves a whole sweep. What forces a rebuild is the :class:`Structure`,
 which includes each stage's mesh.
 """
 
