@@ -62,6 +62,10 @@ def starter_text(problem: JumpProblem | None = None, origin: str = "") -> str:
         depth = row.path.count(".")
         key = row.path.rsplit(".", 1)[-1]
         indent = "  " * depth
+        if depth and _unset(problem, values, row.path.rsplit(".", 1)[0]):
+            # a key of a form the field above may take (collocation.tilt_scenarios), unset here
+            lines.append(f"{indent}# {key}:{_comment(row)}")
+            continue
         if row.model:
             lines.append(f"{indent}{key}:{_comment(row)}")
             continue
@@ -75,6 +79,15 @@ def starter_text(problem: JumpProblem | None = None, origin: str = "") -> str:
             value = yaml.safe_load(json.dumps(_plain_default(row)))
         lines.append(f"{indent}{key}: {_scalar(value)}{_comment(row)}")
     return "\n".join(lines) + "\n"
+
+
+def _unset(problem: JumpProblem | None, values: dict[str, Any], path: str) -> bool:
+    """Whether the field at ``path`` is null in ``problem`` (in the defaults without one)."""
+    if problem is None:
+        from .problem import problem_from_data
+
+        values = problem_from_data(dict(STARTER_VALUES), "starter").to_data()
+    return _lookup(values, path) is None
 
 
 def _lookup(data: dict[str, Any], path: str) -> Any:

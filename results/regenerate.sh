@@ -77,7 +77,12 @@ for variant in STANDARD_VARIANTS:
     make_planner(problem.method).solve(problem).write(f"results/robustness/plans/{case}_{variant.name}")
 PY
 done
-for n in flat_heuristic flat_optimized tilt_10deg_heuristic tilt_10deg_heuristic_adjusted tilt_10deg_optimized; do
+# the tilt-robust plans: the optimizer's plan held at the nominal tilt ±1 deg (docs/optimizer.md)
+for c in flat tilt_10deg; do
+  $J solve problems/tilt_robust/$c.yaml --out results/robustness/plans/${c}_tilt_robust > /dev/null
+done
+for n in flat_heuristic flat_optimized flat_tilt_robust tilt_10deg_heuristic \
+    tilt_10deg_heuristic_adjusted tilt_10deg_optimized tilt_10deg_tilt_robust; do
   rm -rf results/robustness/$n
   $J robustness results/robustness/plans/$n --runs 200 --seed 2026 --workers 2 --out results/robustness/$n
   rm -rf results/robustness/$n/runs       # the per-run records (resumption) are not committed
