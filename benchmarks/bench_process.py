@@ -14,8 +14,10 @@ reference:
   before the cache (two ``nlpsol`` with ``expand``, each deriving its own functions) is the
   reference; the cache building one set of functions for both, and loading it from disk;
 * the 41-point, 3-planner sweep ``problems/sweeps/paper_tilt.yaml`` with 2 workers and warm starts
-  (process start, worker spawn and writing included, figures left out), with an empty cache as the
-  reference and a filled one (its workers load the solver instead of building it).
+  (process start, worker spawn and writing included), with an empty cache as the reference, a
+  filled one (its workers load the solver instead of building it), and a filled one writing the
+  figures too (the command as a user types it); each beside the bare import, with its non-solver
+  share: 1 − Σ solve times / (2 × wall), read from the sweep's own ``sweep.csv``.
 
 Run from the repository root: ``python benchmarks/bench_process.py [--repeats 5]
 [--sweep-repeats 3] [--before CHECKOUT] [--json results/benchmarks/bench_process.json]``, where
@@ -32,6 +34,7 @@ fill it), whatever the calling shell sets; one row times the solve without a byt
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import os
 import platform
@@ -172,23 +175,39 @@ def preparation_figures(scratch: Path, repeats: int) -> dict[str, float]:
     }, repeats)
 
 
-def sweep_figures(scratch: Path, repeats: int) -> dict[str, float]:
-    def command(out: Path) -> list[str]:
+def sweep_figures(scratch: Path, repeats: int) -> tuple[dict[str, float], dict[str, float]]:
+    """Median wall times of the paper_tilt sweep (2 workers) and the median non-solver share of
+    each configuration: 1 − Σ solve times / (2 × wall), the share of the two workers' time not
+    spent in a planner's ``solve`` (process start, verdicts, serialization, waiting for the
+    parent's writes, the figures at the end)."""
+    def command(out: Path, figures: bool) -> list[str]:
         return [sys.executable, "-m", "jumpopt", "sweep", str(SWEEP), "--out", str(out),
-                "--workers", "2", "--quiet", "--no-figures"]
+                "--workers", "2", "--quiet", *(() if figures else ("--no-figures",))]
 
     filled = scratch / "sweep_filled"
-    process_time(command(scratch / "sweep_fill"), filled)
+    process_time(command(scratch / "sweep_fill", False), filled)
     counter = iter(range(10**6))
+    shares: dict[str, list[float]] = {}
 
-    def run(cache: Callable[[], Path]) -> Callable[[], float]:
-        return lambda: process_time(command(scratch / f"sweep{next(counter)}"), cache())
+    def run(name: str, cache: Callable[[], Path], figures: bool) -> Callable[[], float]:
+        def timed() -> float:
+            out = scratch / f"sweep{next(counter)}"
+            wall = process_time(command(out, figures), cache())
+            with (out / "sweep.csv").open(newline="", encoding="utf-8") as table:
+                solving = sum(float(row["solve_time"] or 0.0) for row in csv.DictReader(table))
+            shares.setdefault(name, []).append(1.0 - solving / (2 * wall))
+            return wall
+        return timed
 
-    return interleaved({
-        "paper_tilt sweep, 2 workers, empty cache": run(
-            lambda: scratch / f"sweep_empty{next(counter)}"),
-        "paper_tilt sweep, 2 workers, filled cache": run(lambda: filled),
-    }, repeats)
+    configurations = {
+        "paper_tilt sweep, 2 workers, empty cache": (
+            lambda: scratch / f"sweep_empty{next(counter)}", False),
+        "paper_tilt sweep, 2 workers, filled cache": (lambda: filled, False),
+        "paper_tilt sweep, 2 workers, filled cache, figures": (lambda: filled, True),
+    }
+    walls = interleaved({name: run(name, cache, figures)
+                         for name, (cache, figures) in configurations.items()}, repeats)
+    return walls, {name: statistics.median(values) for name, values in shares.items()}
 
 
 def report(title: str, figures: dict[str, float], reference: str) -> list[str]:
@@ -214,7 +233,7 @@ def main() -> None:
         BYTECODE["prefix"] = scratch / "pycache"
         processes = process_figures(scratch, args.repeats, args.before)
         preparation = preparation_figures(scratch, args.repeats)
-        sweeps = sweep_figures(scratch, args.sweep_repeats)
+        sweeps, shares = sweep_figures(scratch, args.sweep_repeats)
     after = os.getloadavg()
     lines = [f"machine: {before['cpu']}, {before['cores']} cores, Python {before['python']}; "
              f"load average before {before['load_average'][0]:.2f}, after {after[0]:.2f}"]
@@ -223,15 +242,16 @@ def main() -> None:
                     "cold + warm solver, each built (before the cache)")
     sweep_lines = report("sweep wall time", sweeps, "paper_tilt sweep, 2 workers, empty cache")
     bare = processes["bare import casadi, numpy"]
-    sweep_lines += [f"  {name:<52} {value / bare:9.1f}x the bare import"
-                    for name, value in sweeps.items()]
+    sweep_lines += [f"  {name:<52} {value / bare:9.1f}x the bare import, non-solver share "
+                    f"{100 * shares[name]:.0f} %" for name, value in sweeps.items()]
     lines += sweep_lines
     print("\n".join(lines))
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps({
         "machine": {**before, "load_average_after": list(after)},
         "repeats": args.repeats, "sweep_repeats": args.sweep_repeats, "unit": "s (medians)",
-        "process": processes, "preparation": preparation, "sweep": sweeps}, indent=1) + "\n")
+        "process": processes, "preparation": preparation, "sweep": sweeps,
+        "sweep_non_solver_share": shares}, indent=1) + "\n")
 
 
 if __name__ == "__main__":

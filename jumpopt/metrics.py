@@ -366,10 +366,19 @@ def evaluate_dense(model: LegModel, phi: float, motion: Motion, instants: np.nda
     dense = evaluate_samples(model, phi, instants, *motion(instants))
     crossings = _force_crossings(model, phi, motion, dense,
                                  settings.zmp_force_threshold * model.total_mass * model.gravity)
+    known = np.clip(np.searchsorted(instants, crossings), 0, len(instants) - 1)
+    crossings = crossings[instants[known] != crossings]        # a bracket end already sampled
     if crossings.size == 0:
         return dense
-    instants = sorted_union(instants, crossings)
-    return evaluate_samples(model, phi, instants, *motion(instants))
+    return _merged(dense, evaluate_samples(model, phi, crossings, *motion(crossings)))
+
+
+def _merged(first: Trajectory, second: Trajectory) -> Trajectory:
+    """The samples of two trajectories without phases or foot (distinct instants), in time order."""
+    order = np.argsort(np.concatenate([first.t, second.t]), kind="stable")
+    return Trajectory(**{name: np.concatenate([getattr(first, name), getattr(second, name)])[order]
+                         for name in ("t", "q", "qd", "qdd", "tau", "com", "com_velocity",
+                                      "zmp_y", "momentum", "grf_normal", "grf_tangential")})
 
 
 def threshold_crossings(model: LegModel, phi: float, motion: Motion, trajectory: Trajectory,

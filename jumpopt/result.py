@@ -80,8 +80,15 @@ class PlanResult:
     version: str = __version__
     verdict: Verdict | None = None
 
-    def summary(self) -> dict[str, Any]:
-        """The content of ``summary.json``."""
+    def summary(self, trajectory_csv: str | None = None) -> dict[str, Any]:
+        """The content of ``summary.json``; ``trajectory_csv`` is the trajectory's CSV text when
+        the caller has it (its stamp is a hash of that text)."""
+        if trajectory_csv is None:
+            trajectory_csv = self.trajectory.to_csv()
+        return {**self._summary_fields(), "trajectory": trajectory_stamp(trajectory_csv)}
+
+    def _summary_fields(self) -> dict[str, Any]:
+        """:meth:`summary` without the trajectory's stamp."""
         return {
             "method": self.method,
             "success": self.success,
@@ -97,7 +104,6 @@ class PlanResult:
             "solver": self.solver,
             "details": self.details,
             "problem": self.problem.to_data(),
-            "trajectory": trajectory_stamp(self.trajectory.to_csv()),
         }
 
     def flat_row(self) -> dict[str, Any]:
@@ -106,10 +112,9 @@ class PlanResult:
         Nested names are joined with ``.`` (``peak_torque.ankle``, ``landing.ankle_y``,
         ``solver.iterations``); the problem itself is left out. One row of a comparison or sweep table.
         """
-        summary = self.summary()
+        summary = self._summary_fields()
         summary.pop("problem")
         summary.pop("details")
-        summary.pop("trajectory")
         row: dict[str, Any] = {}
 
         def add(prefix: str, value: Any) -> None:
@@ -132,10 +137,11 @@ class PlanResult:
 
     def write_files(self, folder: Path) -> None:
         """Write the result's files into the existing folder ``folder`` (no atomic swap)."""
-        write_text(folder / TRAJECTORY_FILE, self.trajectory.to_csv())
+        trajectory_csv = self.trajectory.to_csv()
+        write_text(folder / TRAJECTORY_FILE, trajectory_csv)
         if self.solution is not None:
             write_json(folder / SOLUTION_FILE, self.solution)
-        write_json(folder / SUMMARY_FILE, self.summary())
+        write_json(folder / SUMMARY_FILE, self.summary(trajectory_csv))
 
     @classmethod
     def read(cls, folder: str | Path) -> PlanResult:

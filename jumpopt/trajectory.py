@@ -114,13 +114,15 @@ class Trajectory:
         header = (list(CSV_COLUMNS) + (list(FOOT_COLUMNS) if self.foot is not None else [])
                   + (["phase"] if self.phase is not None else []))
         writer.writerow(header)
-        for i in range(len(self)):
-            row = [repr(float(columns[name][i])) for name in CSV_COLUMNS]
-            if self.foot is not None:
-                row += [repr(float(v)) for v in self.foot[i]]
-            if self.phase is not None:
-                row.append(self.phase[i])
-            writer.writerow(row)
+        blocks = [np.column_stack([columns[name] for name in CSV_COLUMNS])]
+        if self.foot is not None:
+            blocks.append(np.asarray(self.foot, dtype=float))
+        numbers = np.hstack(blocks).astype(float).tolist()     # Python floats: repr round-trips
+        if self.phase is None:
+            writer.writerows([list(map(repr, row)) for row in numbers])
+        else:
+            writer.writerows([[*map(repr, row), label]
+                              for row, label in zip(numbers, self.phase, strict=True)])
         return buffer.getvalue()
 
     @classmethod

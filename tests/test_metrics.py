@@ -107,6 +107,25 @@ def test_dense_margin_is_read_where_the_force_reaches_the_threshold(model):
     assert result.metrics.zmp_margin == pytest.approx(metrics.zmp_margin, abs=1e-9)   # the planner
 
 
+def test_the_dense_motion_holds_the_grid_and_the_force_crossings_in_time_order(model):
+    """The dense table is the grid's samples with the threshold crossings inserted, each row the
+    motion evaluated at its own instant (the crossings are evaluated on their own, not the
+    whole grid again)."""
+    result = plan_heuristic(make_problem())
+    plan = HeuristicPlan.build(result.problem)
+    grid = dense_instants(result.trajectory.t)
+    dense = evaluate_dense(model, 0.0, plan.states, grid, result.problem.metrics)
+    crossings = np.setdiff1d(dense.t, grid)
+    assert crossings.size >= 1 and len(dense) == grid.size + crossings.size
+    assert np.all(np.diff(dense.t) > 0.0) and np.isin(grid, dense.t).all()
+    alone = evaluate_samples(model, 0.0, crossings, *plan.states(crossings))
+    rows = np.searchsorted(dense.t, crossings)
+    for name in ("q", "qd", "tau", "zmp_y", "grf_normal"):
+        assert np.array_equal(getattr(dense, name)[rows], getattr(alone, name))
+    threshold = result.problem.metrics.zmp_force_threshold * model.total_mass * model.gravity
+    assert np.all(dense.grf_normal[rows] >= threshold)           # the loaded side of each one
+
+
 def test_a_zmp_excursion_between_knots_is_flagged(model):
     """The heuristic planned on 50 knots: at every knot with N ≥ 0.1·M·g the ZMP is 22 mm inside
     the sole, but between the last loaded knots it leaves the sole by 34 mm, and the judge (the

@@ -128,7 +128,8 @@ def solve_point(task: dict[str, Any]) -> dict[str, Any]:
         return {**answer, "outcome": "error", "reason": str(exc)}
     limits = limit_usage(result)
     outcome, reason = classify(result)
-    files = {TRAJECTORY_FILE: result.trajectory.to_csv(), SUMMARY_FILE: json_text(result.summary()),
+    trajectory_csv = result.trajectory.to_csv()
+    files = {TRAJECTORY_FILE: trajectory_csv, SUMMARY_FILE: json_text(result.summary(trajectory_csv)),
              SOLUTION_FILE: json_text(result.solution) if result.solution is not None else None}
     row = result.flat_row()
     if task.get("simulate") and result.success:
