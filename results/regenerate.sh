@@ -87,3 +87,10 @@ for n in flat_heuristic flat_optimized flat_tilt_robust tilt_10deg_heuristic \
   $J robustness results/robustness/plans/$n --runs 200 --seed 2026 --workers 2 --out results/robustness/$n
   rm -rf results/robustness/$n/runs       # the per-run records (resumption) are not committed
 done
+# the tilt error alone: what planning for a range of tilts buys (docs/robustness.md)
+for n in flat_optimized flat_tilt_robust tilt_10deg_optimized tilt_10deg_tilt_robust; do
+  rm -rf results/robustness/tilt_error_only/$n
+  $J robustness results/robustness/plans/$n --runs 200 --seed 2026 --workers 2 \
+    --perturb problems/tilt_robust/tilt_error_only.yaml --out results/robustness/tilt_error_only/$n
+  rm -rf results/robustness/tilt_error_only/$n/runs
+done
