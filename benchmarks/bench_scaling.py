@@ -33,11 +33,11 @@ ORDERINGS = {"auto": 7, "AMD": 0, "AMF": 2, "PORD": 4, "QAMD": 6}
 
 def configurations(knots: int) -> dict[str, object]:
     base = load_problem(CASE)
+    fixed = {"collocation.knots": knots, "collocation.refine": False}     # N knots, one mesh
     problems = {f"IPOPT, MUMPS {name}": with_overrides(base, {
-        "collocation.knots": knots, "collocation.ipopt_options": {"mumps_pivot_order": order}})
+        **fixed, "collocation.ipopt_options": {"mumps_pivot_order": order}})
         for name, order in ORDERINGS.items()}
-    problems["FATROP"] = with_overrides(base, {"collocation.knots": knots,
-                                               "collocation.solver": "fatrop"})
+    problems["FATROP"] = with_overrides(base, {**fixed, "collocation.solver": "fatrop"})
     return problems
 
 

@@ -8,11 +8,12 @@ import math
 import numpy as np
 import pytest
 
+from conftest import PROBLEMS
 from jumpopt.cli import main
 from jumpopt.errors import ProblemError
 from jumpopt.heuristic import plan_heuristic
-from jumpopt.optimizer import CollocationPlanner
-from jumpopt.problem import with_overrides
+from jumpopt.optimizer import AMF_FROM_KNOTS, CollocationPlanner, _solver_options
+from jumpopt.problem import load_problem, with_overrides
 from jumpopt.reproduce import case_problem
 from jumpopt.result import PlanResult
 
@@ -327,3 +328,33 @@ def test_a_plan_at_its_torque_limit_is_refined_until_the_verdict_holds(planner):
     assert plan_verdict(result).ok
     single = planner.solve(with_overrides(problem, {"collocation.refine": False}))
     assert not plan_verdict(single).ok
+
+
+def test_mumps_orders_by_minimum_fill_from_the_knot_count_up():
+    """From AMF_FROM_KNOTS knots IPOPT's MUMPS uses the AMF ordering, cold and warm, unless the
+    problem sets the ordering itself."""
+    small = optimized(3)
+    large = optimized(3, **{"collocation.knots": AMF_FROM_KNOTS})
+    chosen = with_overrides(large, {"collocation.ipopt_options": {"mumps_pivot_order": 7}})
+    assert "mumps_pivot_order" not in _solver_options(small, warm=False)["ipopt"]
+    assert _solver_options(large, warm=False)["ipopt"]["mumps_pivot_order"] == 2
+    assert _solver_options(large, warm=True)["ipopt"]["mumps_pivot_order"] == 2
+    assert _solver_options(chosen, warm=False)["ipopt"]["mumps_pivot_order"] == 7
+
+
+def test_the_amf_ordering_reaches_the_same_optimum(planner, flat):
+    amf = planner.solve(optimized(3, **{"collocation.ipopt_options": {"mumps_pivot_order": 2}}))
+    assert amf.success
+    assert amf.solver["objective"] == pytest.approx(flat.solver["objective"], rel=1e-6)
+    assert amf.solver["iterations"] == flat.solver["iterations"]
+
+
+def test_iterations_stay_flat_as_the_knots_grow(planner):
+    """Case 3 (problems/optimized/case03.yaml) on one mesh of N knots converges in 21 iterations
+    at N = 100, 23 at 200 and 14–15 from 400 to 1000 (benchmarks/bench_scaling.py; N = 100 here,
+    the larger ones cost seconds): at most 25."""
+    problem = with_overrides(load_problem(PROBLEMS / "optimized" / "case03.yaml"),
+                             {"collocation.knots": 100, "collocation.refine": False})
+    result = planner.solve(problem)
+    assert result.success, result.message
+    assert result.solver["iterations"] <= 25
