@@ -25,6 +25,8 @@ import math
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
+import casadi as ca
+import numpy as np
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from .catalog import is_builtin_name, resolve_problem
@@ -169,6 +171,41 @@ class CollocationSettings(StrictModel):
 
 #: The phases a jump may have, in their only possible order.
 PHASE_ORDER = ("pushoff", "flight", "landing")
+#: How fast the required flight clearance may grow after lift-off: like a·t³ [m/s³] at first
+#: (:func:`required_clearance`).
+CLEARANCE_LIFT_RATE = 100.0
+#: How fast it may fall before touchdown: like v·(T − t) [m/s] at the end.
+CLEARANCE_APPROACH_SPEED = 0.3
+
+
+def required_clearance(clearance, t, duration):
+    """The height [m] above the take-off plane that toe and heel need at flight time ``t`` [s]
+    (from lift-off) of a flight lasting ``duration`` [s], for ``flight.clearance`` c [m]: the
+    smooth minimum of c, a·t³ and v·(duration − t),
+
+        (c⁻⁴ + (a·t³)⁻⁴ + (v·(duration − t))⁻⁴)^(−1/4),
+
+    a = :data:`CLEARANCE_LIFT_RATE`, v = :data:`CLEARANCE_APPROACH_SPEED`. Numbers or arrays (an
+    array of ``t``'s shape), or CasADi expressions (the NLP's, whose clearance is a parameter and
+    duration a variable).
+
+    The foot leaves the plane at rest: at lift-off the contact force vanishes, the foot's velocity
+    and acceleration are zero, and with the torques' rates bounded its height can only grow like
+    t³ at first. So the requirement starts as a·t³, with zero height, slope and curvature at
+    lift-off (a linear rise would demand a lift-off speed at once, which no clearance makes
+    feasible however small); it passes 84 % of c at (c/a)^(1/3) (31 ms for 3 mm). Before
+    touchdown the foot arrives with speed, so there it falls like v·(duration − t). It is smooth
+    (no corner for a check between samples to miss), never above c, a·t³ or v·(duration − t),
+    grows with c, and is stated in time, not as shares of the flight, so that a longer flight does
+    not soften it.
+    """
+    floor = 1e-12                                   # m: a term of 0 requires (about) nothing
+    terms = (clearance, CLEARANCE_LIFT_RATE * ca.fmax(t, 0.0) ** 3,
+             CLEARANCE_APPROACH_SPEED * ca.fmax(duration - t, 0.0))
+    height = sum(ca.fmax(term, floor) ** -4 for term in terms) ** -0.25
+    if isinstance(height, (ca.MX, ca.SX)):
+        return height
+    return np.asarray(height, dtype=float).reshape(np.shape(t))
 
 
 class FlightSettings(StrictModel):
@@ -179,8 +216,9 @@ class FlightSettings(StrictModel):
       angle of it, heel up (with a landing phase the touchdown is exactly flat);
     * ``cog_margin`` [m]: the CoG's projection lies this far inside the landed foot (horizontal);
     * ``clearance`` [m]: toe and heel stay this high above the plane between lift-off and
-      touchdown, the requirement ramping up from 0 over the first fifth of the flight (and down
-      over the last): the foot leaves the plane promptly instead of grazing it;
+      touchdown, the requirement rising from 0 like a cubic after lift-off and falling linearly
+      before touchdown (:func:`required_clearance`): the foot leaves the plane promptly instead
+      of grazing it;
     * ``landing_height`` [m]: the landing plane's offset along its normal from the take-off plane
       (0: the same plane; > 0: a step up).
     """
@@ -189,7 +227,7 @@ class FlightSettings(StrictModel):
     duration: DurationBounds = DurationBounds(min=0.02, max=0.5)
     attitude_tolerance: Annotated[Angle, Field(ge=0, le=0.5)] = math.radians(0.5)
     cog_margin: Annotated[float, Field(ge=0, le=1)] = 0.01
-    clearance: Annotated[float, Field(ge=0, le=1)] = 0.0
+    clearance: Annotated[float, Field(ge=0, le=1)] = 0.003
     landing_height: Annotated[float, Field(ge=-10, le=10)] = 0.0
 
 

@@ -84,7 +84,9 @@ FIELD_DOCS: dict[str, dict[str, tuple[str, str]]] = {
         "flight.attitude_tolerance": ("rad", "the sole within this angle of the plane at "
                                              "touchdown (also the verdict's limit)"),
         "flight.cog_margin": ("m", "the CoG's projection this far inside the landed foot"),
-        "flight.clearance": ("m", "toe and heel this high above the plane in flight"),
+        "flight.clearance": ("m", "toe and heel this high above the plane in flight; the "
+                                  "requirement grows like t³ after lift-off (the foot leaves at "
+                                  "rest) and falls linearly before touchdown (docs/full_jump.md)"),
         "flight.landing_height": ("m", "the landing plane's offset along its normal (> 0: a "
                                        "step up)"),
         "landing": ("", "the optimizer's landing phase, to rest in a crouch"),

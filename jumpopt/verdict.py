@@ -57,7 +57,7 @@ from typing import Any
 import numpy as np
 
 from .metrics import support_margin
-from .problem import JumpProblem
+from .problem import JumpProblem, required_clearance
 from .robot import JOINTS, LegModel
 from .trajectory import Trajectory
 
@@ -294,7 +294,9 @@ def ground_checks(model: LegModel, problem: JumpProblem, trajectory: Trajectory,
 def clearance_checks(model: LegModel, problem: JumpProblem, trajectory: Trajectory,
                      clearance: float = 0.0,
                      tolerances: Tolerances = TOLERANCES) -> list[CheckSeries]:
-    """Toe and heel heights above the take-off plane in flight (needs the ``foot`` columns)."""
+    """Toe and heel heights above the take-off plane in flight (needs the ``foot`` columns), at
+    least ``clearance`` [m] ramped in after lift-off and out before touchdown as the optimizer's
+    (:func:`jumpopt.problem.required_clearance`, the flight's time from its first sample)."""
     if trajectory.foot is None:
         raise ValueError("a flight's clearance needs the trajectory's foot columns (foot_x, "
                          "foot_y, foot_angle)")
@@ -302,8 +304,10 @@ def clearance_checks(model: LegModel, problem: JumpProblem, trajectory: Trajecto
     Q = np.hstack([trajectory.foot, trajectory.q]).T
     heights = np.asarray(model.floating.plane_heights.map(count)(
         Q, np.full((1, count), problem.tilt)))               # (2, n): toe, heel [m]
-    return [_series("flight_clearance", point, "flight", "m", trajectory.t, heights[row],
-                    clearance, clearance - heights[row], tolerances.length)
+    t = trajectory.t
+    required = required_clearance(clearance, t - t[0], t[-1] - t[0]) if count else np.zeros(0)
+    return [_series("flight_clearance", point, "flight", "m", t, heights[row],
+                    required, required - heights[row], tolerances.length)
             for row, point in enumerate(("toe", "heel"))]
 
 

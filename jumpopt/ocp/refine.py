@@ -7,8 +7,8 @@ shared metric code, what the NLP constrains only at its collocation points:
   motion, which the verdict judges), speed and position limit and the actuator's torque–speed
   envelope; the ZMP margin and the friction ratio while the ground carries at least
   ``metrics.zmp_force_threshold`` of the weight; N ≥ 0;
-* the flight: the joint limits; toe and heel above the plane by the clearance, ramped as the
-  NLP's (:func:`jumpopt.ocp.stages.clearance_ramp`);
+* the flight: the joint limits; toe and heel above the plane by the clearance, ramped in and out as
+  the NLP's (:func:`jumpopt.problem.required_clearance`);
 * every stage: the **dynamics residual** at the quarter points of each interval: the generalized
   forces the written motion needs minus those the written torques supply (fixed base: the joint
   torques; flight: the foot's force and moment, which must vanish, and the joint torques).
@@ -23,10 +23,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..problem import JumpProblem
+from ..problem import JumpProblem, required_clearance
 from ..robot import JOINTS, LegModel
 from .samples import stance_samples
-from .stages import Stage, StageInterpolant, clearance_ramp
+from .stages import Stage, StageInterpolant
 from .transcription import Transcription
 
 #: The fractions of each interval where the dynamics residual is measured.
@@ -162,8 +162,8 @@ def _flight(report: MeshReport, problem: JumpProblem, model: LegModel, stage: St
     _joint_checks(report, stage.name, problem, Q[:, 3:], dQ[:, 3:], tau, owners,
                   settings.relative)
     heights = np.asarray(model.floating.plane_heights.map(len(instants))(Q.T, problem.tilt)).T
-    # the clearance above the take-off plane, ramped as the NLP's
-    required = problem.flight.clearance * clearance_ramp(instants / interpolant.duration)
+    # the clearance above the take-off plane, ramped in and out as the NLP's
+    required = required_clearance(problem.flight.clearance, instants, interpolant.duration)
     report.record(stage.name, "clearance", (required[:, None] - heights).max(axis=1), owners,
                   settings.distance, "m")
     residual_instants, residual_owners = _residual_instants(interpolant)

@@ -32,6 +32,7 @@ import casadi as ca
 import numpy as np
 
 from ..plane import height, normal_tangential
+from ..problem import required_clearance
 from ..robot import LegModel
 from .mesh import Mesh
 from .scheme import Scheme
@@ -404,8 +405,9 @@ class FlightStage(Stage):
         self.add("dynamics", (forces - actuation)[:, 1:], 0.0, 0.0, self.offset + 1, 1.0)
         heights = floating.plane_heights.map(n)(v["q"], ca.repmat(phi, 1, n))
         fractions = np.asarray(self.mesh.fractions)
+        duration = v["duration"][0, 0]
         if n > 2:
-            required = par["clearance"] * ca.repmat(ca.DM(clearance_ramp(fractions[1:-1])).T, 2, 1)
+            required = self._required_clearance(par, duration, fractions[1:-1])
             self.add("clearance", heights[:, 1:n - 1] - required, 0.0, math.inf, self.offset + 1,
                      0.01)
         powers = [_smoothed_power(v["tau"], v["qd"][3:, :])]
@@ -416,28 +418,23 @@ class FlightStage(Stage):
             self.add("mid_dynamics", forces_mid - actuation_mid, 0.0, 0.0, self.offset, 1.0)
             heights_mid = floating.plane_heights.map(n - 1)(q_mid, ca.repmat(phi, 1, n - 1))
             middles = (fractions[:-1] + fractions[1:]) / 2
-            required = par["clearance"] * ca.repmat(ca.DM(clearance_ramp(middles)).T, 2, 1)
+            required = self._required_clearance(par, duration, middles)
             self.add("mid_clearance", heights_mid - required, 0.0, math.inf, self.offset, 0.01)
             powers.append(_smoothed_power(v["tau_mid"], qd_mid[3:, :]))
         self._powers = powers
+
+    @staticmethod
+    def _required_clearance(par, duration, fractions):
+        """The height toe and heel need at flight-time ``fractions`` (2 × len(fractions)):
+        :func:`jumpopt.problem.required_clearance` of ``flight.clearance``."""
+        t = duration * ca.DM(fractions).T
+        return ca.repmat(required_clearance(par["clearance"], t, duration), 2, 1)
 
     def energy_term(self, v) -> ca.MX:
         knots = self._powers[0]
         if self.scheme.has_midpoint:
             return self.energy(v, (knots[:, :-1], self._powers[1], knots[:, 1:]))
         return self.energy(v, (knots[:, :-1], knots[:, 1:]))
-
-
-#: The fraction of the flight over which the required clearance ramps up after lift-off (and down
-#: before touchdown): the foot leaves the plane at rest, so its height grows like t² at first.
-CLEARANCE_RAMP = 0.2
-
-
-def clearance_ramp(fractions: np.ndarray) -> np.ndarray:
-    """The share of ``flight.clearance`` required at flight-time fractions ``fractions``: 0 at
-    lift-off and touchdown, rising linearly to 1 over :data:`CLEARANCE_RAMP` of the flight."""
-    fractions = np.asarray(fractions, dtype=float)
-    return np.clip(np.minimum(fractions, 1.0 - fractions) / CLEARANCE_RAMP, 0.0, 1.0)
 
 
 def _smoothed_power(tau, rates):
