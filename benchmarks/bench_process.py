@@ -14,20 +14,27 @@ reference:
   before the cache (two ``nlpsol`` with ``expand``, each deriving its own functions) is the
   reference; the cache building one set of functions for both, and loading it from disk;
 * the 41-point, 3-planner sweep ``problems/sweeps/paper_tilt.yaml`` with 2 workers and warm starts
-  (process start, worker spawn and writing included, figures left out), with an empty cache as the
-  reference and a filled one (its workers load the solver instead of building it).
+  (process start, worker spawn and writing included), with an empty cache as the reference, a
+  filled one (its workers load the solver instead of building it), and a filled one writing the
+  figures too (the command as a user types it); each beside the bare import, with its non-solver
+  share: 1 − Σ solve times / (2 × wall), read from the sweep's own ``sweep.csv``.
 
 Run from the repository root: ``python benchmarks/bench_process.py [--repeats 5]
 [--sweep-repeats 3] [--before CHECKOUT] [--json results/benchmarks/bench_process.json]``, where
-``--before`` names a checkout of an earlier commit whose ``jumpopt solve`` is timed as well (run
-from that folder, so it imports that code; e.g. ``git worktree add --detach /tmp/before 7687dfc``).
+``--before`` names a checkout of an earlier commit whose ``jumpopt solve`` is timed as well, with
+an empty and a filled solver cache (run from that folder, so it imports that code; e.g.
+``git worktree add --detach /tmp/before 7687dfc``).
 The machine (CPU, cores) and its load average before and after are printed and stored: other
-processes inflate the times.
+processes inflate the times. Every timed process keeps Python's bytecode in the scratch folder
+(``PYTHONPYCACHEPREFIX``, as an installed package has its ``.pyc`` files; the untimed first runs
+fill it), whatever the calling shell sets; one row times the solve without a bytecode cache
+(``PYTHONDONTWRITEBYTECODE=1``: every process compiles jumpopt's sources, about 0.3 s).
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import os
 import platform
@@ -52,10 +59,23 @@ def machine() -> dict[str, object]:
             "load_average": list(os.getloadavg())}
 
 
-def process_time(command: list[str], cache: Path, cwd: Path = REPO) -> float:
+#: Where the timed processes keep their bytecode (set by :func:`main`): Python's own cache, as an
+#: installed package has it, in the scratch folder instead of the repository; None: no bytecode
+#: cache (``PYTHONDONTWRITEBYTECODE``), every process compiling jumpopt's sources again.
+BYTECODE: dict[str, Path | None] = {"prefix": None}
+
+
+def process_time(command: list[str], cache: Path, cwd: Path = REPO,
+                 bytecode: bool = True) -> float:
     """Wall time [s] of one process run in ``cwd`` (default: this repository) with solver cache
-    ``cache``."""
+    ``cache``; ``bytecode``: with Python's bytecode cache (see :data:`BYTECODE`)."""
     env = {**os.environ, CACHE_VARIABLE: str(cache)}
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    env.pop("PYTHONPYCACHEPREFIX", None)
+    if bytecode and BYTECODE["prefix"] is not None:
+        env["PYTHONPYCACHEPREFIX"] = str(BYTECODE["prefix"])
+    else:
+        env["PYTHONDONTWRITEBYTECODE"] = "1"
     start = time.perf_counter()
     subprocess.run(command, cwd=cwd, env=env, check=True, capture_output=True)
     return time.perf_counter() - start
@@ -102,10 +122,16 @@ def process_figures(scratch: Path, repeats: int, before: Path | None) -> dict[st
         "jumpopt solve case03, empty cache": lambda: process_time(solve, empty()),
         "jumpopt solve case03, filled cache": lambda: process_time(solve, filled),
         "jumpopt solve case03 (jit), filled cache": lambda: process_time(compiled, filled),
+        "jumpopt solve case03, filled cache, no bytecode cache": lambda: process_time(
+            solve, filled, bytecode=False),
     }
     if before is not None:
-        configurations[f"jumpopt solve case03, code of {before}"] = lambda: process_time(
-            solve, scratch / f"before{next(counter)}", cwd=before)
+        before_filled = scratch / "before_filled"
+        process_time(solve, before_filled, cwd=before)              # fill it once, untimed
+        configurations[f"jumpopt solve case03, code of {before}, empty cache"] = \
+            lambda: process_time(solve, scratch / f"before{next(counter)}", cwd=before)
+        configurations[f"jumpopt solve case03, code of {before}, filled cache"] = \
+            lambda: process_time(solve, before_filled, cwd=before)
     return interleaved(configurations, repeats)
 
 
@@ -149,23 +175,39 @@ def preparation_figures(scratch: Path, repeats: int) -> dict[str, float]:
     }, repeats)
 
 
-def sweep_figures(scratch: Path, repeats: int) -> dict[str, float]:
-    def command(out: Path) -> list[str]:
+def sweep_figures(scratch: Path, repeats: int) -> tuple[dict[str, float], dict[str, float]]:
+    """Median wall times of the paper_tilt sweep (2 workers) and the median non-solver share of
+    each configuration: 1 − Σ solve times / (2 × wall), the share of the two workers' time not
+    spent in a planner's ``solve`` (process start, verdicts, serialization, waiting for the
+    parent's writes, the figures at the end)."""
+    def command(out: Path, figures: bool) -> list[str]:
         return [sys.executable, "-m", "jumpopt", "sweep", str(SWEEP), "--out", str(out),
-                "--workers", "2", "--quiet", "--no-figures"]
+                "--workers", "2", "--quiet", *(() if figures else ("--no-figures",))]
 
     filled = scratch / "sweep_filled"
-    process_time(command(scratch / "sweep_fill"), filled)
+    process_time(command(scratch / "sweep_fill", False), filled)
     counter = iter(range(10**6))
+    shares: dict[str, list[float]] = {}
 
-    def run(cache: Callable[[], Path]) -> Callable[[], float]:
-        return lambda: process_time(command(scratch / f"sweep{next(counter)}"), cache())
+    def run(name: str, cache: Callable[[], Path], figures: bool) -> Callable[[], float]:
+        def timed() -> float:
+            out = scratch / f"sweep{next(counter)}"
+            wall = process_time(command(out, figures), cache())
+            with (out / "sweep.csv").open(newline="", encoding="utf-8") as table:
+                solving = sum(float(row["solve_time"] or 0.0) for row in csv.DictReader(table))
+            shares.setdefault(name, []).append(1.0 - solving / (2 * wall))
+            return wall
+        return timed
 
-    return interleaved({
-        "paper_tilt sweep, 2 workers, empty cache": run(
-            lambda: scratch / f"sweep_empty{next(counter)}"),
-        "paper_tilt sweep, 2 workers, filled cache": run(lambda: filled),
-    }, repeats)
+    configurations = {
+        "paper_tilt sweep, 2 workers, empty cache": (
+            lambda: scratch / f"sweep_empty{next(counter)}", False),
+        "paper_tilt sweep, 2 workers, filled cache": (lambda: filled, False),
+        "paper_tilt sweep, 2 workers, filled cache, figures": (lambda: filled, True),
+    }
+    walls = interleaved({name: run(name, cache, figures)
+                         for name, (cache, figures) in configurations.items()}, repeats)
+    return walls, {name: statistics.median(values) for name, values in shares.items()}
 
 
 def report(title: str, figures: dict[str, float], reference: str) -> list[str]:
@@ -188,9 +230,10 @@ def main() -> None:
     before = machine()
     with tempfile.TemporaryDirectory() as folder:
         scratch = Path(folder)
+        BYTECODE["prefix"] = scratch / "pycache"
         processes = process_figures(scratch, args.repeats, args.before)
         preparation = preparation_figures(scratch, args.repeats)
-        sweeps = sweep_figures(scratch, args.sweep_repeats)
+        sweeps, shares = sweep_figures(scratch, args.sweep_repeats)
     after = os.getloadavg()
     lines = [f"machine: {before['cpu']}, {before['cores']} cores, Python {before['python']}; "
              f"load average before {before['load_average'][0]:.2f}, after {after[0]:.2f}"]
@@ -199,15 +242,16 @@ def main() -> None:
                     "cold + warm solver, each built (before the cache)")
     sweep_lines = report("sweep wall time", sweeps, "paper_tilt sweep, 2 workers, empty cache")
     bare = processes["bare import casadi, numpy"]
-    sweep_lines += [f"  {name:<52} {value / bare:9.1f}x the bare import"
-                    for name, value in sweeps.items()]
+    sweep_lines += [f"  {name:<52} {value / bare:9.1f}x the bare import, non-solver share "
+                    f"{100 * shares[name]:.0f} %" for name, value in sweeps.items()]
     lines += sweep_lines
     print("\n".join(lines))
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps({
         "machine": {**before, "load_average_after": list(after)},
         "repeats": args.repeats, "sweep_repeats": args.sweep_repeats, "unit": "s (medians)",
-        "process": processes, "preparation": preparation, "sweep": sweeps}, indent=1) + "\n")
+        "process": processes, "preparation": preparation, "sweep": sweeps,
+        "sweep_non_solver_share": shares}, indent=1) + "\n")
 
 
 if __name__ == "__main__":

@@ -341,7 +341,16 @@ def dense_instants(t: np.ndarray, samples: int = DENSE_SAMPLES) -> np.ndarray:
     extra = extra[(extra > t[0]) & (extra < t[-1])]
     upper = np.clip(np.searchsorted(t, extra), 1, len(t) - 1)
     nearest = np.minimum(np.abs(extra - t[upper - 1]), np.abs(t[upper] - extra))
-    return np.union1d(t, extra[nearest > 1e-9 * float(t[-1] - t[0])])
+    return sorted_union(t, extra[nearest > 1e-9 * float(t[-1] - t[0])])
+
+
+def sorted_union(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The sorted distinct values of ``a`` and ``b`` (as :func:`numpy.union1d`, which imports
+    ``numpy.ma`` on its first call: 50 ms of a process that plans once)."""
+    values = np.sort(np.concatenate([np.ravel(a), np.ravel(b)]))
+    if values.size == 0:
+        return values
+    return values[np.concatenate(([True], values[1:] != values[:-1]))]
 
 
 def evaluate_dense(model: LegModel, phi: float, motion: Motion, instants: np.ndarray,
@@ -357,10 +366,19 @@ def evaluate_dense(model: LegModel, phi: float, motion: Motion, instants: np.nda
     dense = evaluate_samples(model, phi, instants, *motion(instants))
     crossings = _force_crossings(model, phi, motion, dense,
                                  settings.zmp_force_threshold * model.total_mass * model.gravity)
+    known = np.clip(np.searchsorted(instants, crossings), 0, len(instants) - 1)
+    crossings = crossings[instants[known] != crossings]        # a bracket end already sampled
     if crossings.size == 0:
         return dense
-    instants = np.union1d(instants, crossings)
-    return evaluate_samples(model, phi, instants, *motion(instants))
+    return _merged(dense, evaluate_samples(model, phi, crossings, *motion(crossings)))
+
+
+def _merged(first: Trajectory, second: Trajectory) -> Trajectory:
+    """The samples of two trajectories without phases or foot (distinct instants), in time order."""
+    order = np.argsort(np.concatenate([first.t, second.t]), kind="stable")
+    return Trajectory(**{name: np.concatenate([getattr(first, name), getattr(second, name)])[order]
+                         for name in ("t", "q", "qd", "qdd", "tau", "com", "com_velocity",
+                                      "zmp_y", "momentum", "grf_normal", "grf_tangential")})
 
 
 def threshold_crossings(model: LegModel, phi: float, motion: Motion, trajectory: Trajectory,
