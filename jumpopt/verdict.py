@@ -5,7 +5,8 @@ the landed foot) against its problem, sample by sample, and returns one :class:`
 check and joint. :func:`touchdown_checks` checks a whole jump's touchdown. :func:`verdict_of` turns
 checks into a :class:`Verdict`: ``ok`` only when every check holds at every sample it applies to.
 :func:`jumpopt.judge.plan_verdict` assembles the checks of a plan from its own dense motion; the
-optimizer's mesh refinement calls :func:`sample_checks` on its interpolant.
+optimizer's mesh refinement calls the same checks on its interpolant between the knots
+(:func:`jumpopt.ocp.refine.measure`, with its own tolerances).
 
 The checks (``check`` names; ``joint`` is the joint, or the point of the foot for a clearance):
 
@@ -57,7 +58,7 @@ from typing import Any
 import numpy as np
 
 from .metrics import support_margin
-from .problem import JumpProblem, required_clearance
+from .problem import JumpProblem
 from .robot import JOINTS, LegModel
 from .trajectory import Trajectory
 
@@ -292,11 +293,11 @@ def ground_checks(model: LegModel, problem: JumpProblem, trajectory: Trajectory,
 
 
 def clearance_checks(model: LegModel, problem: JumpProblem, trajectory: Trajectory,
-                     clearance: float = 0.0,
+                     clearance: float | np.ndarray = 0.0,
                      tolerances: Tolerances = TOLERANCES) -> list[CheckSeries]:
     """Toe and heel heights above the take-off plane in flight (needs the ``foot`` columns), at
-    least ``clearance`` [m] ramped in after lift-off and out before touchdown as the optimizer's
-    (:func:`jumpopt.problem.required_clearance`, the flight's time from its first sample)."""
+    least ``clearance`` [m] (a number, or (n,) per sample: the optimizer's requirement,
+    :func:`jumpopt.problem.required_clearance`, which mesh refinement passes)."""
     if trajectory.foot is None:
         raise ValueError("a flight's clearance needs the trajectory's foot columns (foot_x, "
                          "foot_y, foot_angle)")
@@ -304,10 +305,8 @@ def clearance_checks(model: LegModel, problem: JumpProblem, trajectory: Trajecto
     Q = np.hstack([trajectory.foot, trajectory.q]).T
     heights = np.asarray(model.floating.plane_heights.map(count)(
         Q, np.full((1, count), problem.tilt)))               # (2, n): toe, heel [m]
-    t = trajectory.t
-    required = required_clearance(clearance, t - t[0], t[-1] - t[0]) if count else np.zeros(0)
-    return [_series("flight_clearance", point, "flight", "m", t, heights[row],
-                    required, required - heights[row], tolerances.length)
+    return [_series("flight_clearance", point, "flight", "m", trajectory.t, heights[row],
+                    clearance, clearance - heights[row], tolerances.length)
             for row, point in enumerate(("toe", "heel"))]
 
 

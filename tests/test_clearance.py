@@ -71,17 +71,15 @@ def test_a_whole_jump_holds_its_clearance_between_the_knots(cleared):
     assert np.abs(dQ[0, :3]).max() < 1e-9 and np.abs(ddQ[0, :3]).max() < 1e-6
 
 
-def test_the_verdict_ramps_the_clearance_as_the_optimizer(cleared):
+def test_the_verdict_checks_the_optimizers_requirement(cleared):
+    """The verdict's clearance check, given the requirement refinement passes it."""
     model = leg_model(cleared.problem.robot)
     flight = cleared.trajectory.select("flight")
-    checks = clearance_checks(model, cleared.problem, flight, ACTIVE_CLEARANCE)
     t = flight.t - flight.t[0]
     expected = required_clearance(ACTIVE_CLEARANCE, t, t[-1])
-    for series in checks:
-        assert np.array_equal(series.limit, expected)
-        assert series.holds
-    assert expected[0] <= 1e-12 and expected[-1] <= 1e-12
+    for series in clearance_checks(model, cleared.problem, flight, expected):
+        assert np.array_equal(series.limit, expected) and series.holds
     # above the flight's apex: fails mid-flight, while lift-off and touchdown need nothing
-    high = clearance_checks(model, cleared.problem, flight, 0.02)[0]
+    high = clearance_checks(model, cleared.problem, flight, required_clearance(0.02, t, t[-1]))[0]
     assert not high.holds and high.excess[0] <= 1e-9 and high.excess[-1] <= 1e-9
     assert 0.2 * t[-1] < high.t[high.worst] - flight.t[0] < 0.8 * t[-1]
