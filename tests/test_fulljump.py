@@ -10,7 +10,9 @@ import pytest
 from jumpopt.cli import main
 from jumpopt.errors import ProblemError
 from jumpopt.heuristic import plan_heuristic
+from jumpopt.ocp.stages import StageInterpolant
 from jumpopt.optimizer import CollocationPlanner
+from jumpopt.plane import normal_tangential
 from jumpopt.problem import with_overrides
 from jumpopt.reproduce import case_problem
 from jumpopt.result import PlanResult
@@ -43,6 +45,15 @@ def test_the_optimized_jump_lands_flat_with_the_cog_over_the_foot(whole_jump):
     assert abs(touchdown["toe_height"]) < 1e-9 and abs(touchdown["heel_height"]) < 1e-9
     impulse = touchdown["impact_impulse"]
     assert impulse["normal"] > 0 and abs(impulse["tangential"]) <= 0.7 * impulse["normal"] + 1e-9
+
+
+def test_the_foot_is_placed_not_skidded(whole_jump):
+    """With a landing, the sole arrives without speed along the plane (the plastic impact would
+    otherwise stop a sliding foot at once, which a compliant sole cannot)."""
+    flight = StageInterpolant.from_data(whole_jump.details["stages"]["flight"])
+    _, dQ, _, _ = flight(np.array([flight.duration]))
+    normal, sliding = normal_tangential(dQ[0, 0], dQ[0, 1], whole_jump.problem.tilt)
+    assert abs(sliding) < 1e-7 and normal < -0.1          # arriving, straight onto the plane
 
 
 def test_the_flight_is_ballistic_and_conserves_momentum(whole_jump):

@@ -8,9 +8,10 @@
   and at rest; joint angles, rates, accelerations and torques continue (with zero ground wrench
   the fixed-base and the free dynamics agree at that instant); the flight carries the take-off
   CoM height;
-* :class:`Touchdown` (last knot of the flight): the toe on the landing plane, the sole flat (with a
-  landing) or within ``attitude_tolerance`` of it, heel up; the CoM back down to at least its
-  take-off height; the CoG's projection inside the landed foot by ``cog_margin``;
+* :class:`Touchdown` (last knot of the flight): the toe on the landing plane, the sole flat and
+  arriving without speed along the plane (with a landing: placed, not skidded) or within
+  ``attitude_tolerance`` of flat, heel up; the CoM back down to at least its take-off height; the
+  CoG's projection inside the landed foot by ``cog_margin``;
 * :class:`Impact` (flight → landing): a plastic, flat touchdown: the foot stops, the joints'
   generalized momentum is continuous; the impulse is compressive, inside the friction cone, with
   its centre of pressure on the sole by the ZMP margin;
@@ -31,7 +32,7 @@ import numpy as np
 
 from ..errors import ProblemError
 from ..heuristic import ankle_angle_for_com_y
-from ..plane import height, sole_angle
+from ..plane import height, normal_tangential, sole_angle
 from ..problem import JumpProblem
 from ..robot import JOINTS, LegModel
 from .stages import Block, FlightStage, Stage, StanceStage, impact, takeoff_height
@@ -128,6 +129,11 @@ class Touchdown(Junction):
         stage.add("touchdown_toe", heights[0], 0.0, 0.0, at, 0.01)
         if self.flat:
             stage.add("touchdown_heel", heights[1], 0.0, 0.0, at, 0.01)
+            # placed, not skidded: the sole arrives without speed along the plane. The plastic
+            # impact would stop a skidding sole at once; a compliant sole slides while its
+            # friction builds up (in MuJoCo about 7 ms × the arrival speed)
+            _, sliding = normal_tangential(values["qd"][0, -1], values["qd"][1, -1], phi)
+            stage.add("touchdown_slide", sliding, 0.0, 0.0, at, 0.1)
         else:
             stage.add("touchdown_heel", heights[1], 0.0, math.inf, at, 0.01)
             stage.add("touchdown_heel_lift", heights[1] - par["heel_lift"], -math.inf, 0.0, at,
