@@ -296,7 +296,8 @@ def clearance_checks(model: LegModel, problem: JumpProblem, trajectory: Trajecto
                      clearance: float | np.ndarray = 0.0,
                      tolerances: Tolerances = TOLERANCES) -> list[CheckSeries]:
     """Toe and heel heights above the take-off plane in flight (needs the ``foot`` columns), at
-    least ``clearance`` [m] (a number, or (n,) per sample)."""
+    least ``clearance`` [m] (a number, or (n,) per sample: the optimizer's requirement,
+    :func:`jumpopt.problem.required_clearance`, which mesh refinement passes)."""
     if trajectory.foot is None:
         raise ValueError("a flight's clearance needs the trajectory's foot columns (foot_x, "
                          "foot_y, foot_angle)")

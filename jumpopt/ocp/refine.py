@@ -9,8 +9,8 @@ tolerances), what the NLP constrains only at its collocation points:
   envelope; the ZMP margin and the friction ratio while the ground carries at least
   ``metrics.zmp_force_threshold`` of the weight; N ≥ 0; in the push-off, the same at each tilt
   scenario (:func:`jumpopt.scenarios.scenario_checks`, the torque the motion needs there);
-* the flight: the joint limits; toe and heel above the plane by the clearance, ramped as the
-  NLP's (:func:`jumpopt.ocp.stages.clearance_ramp`);
+* the flight: the joint limits; toe and heel above the plane by the clearance, as the NLP
+  requires it after lift-off and before touchdown (:func:`jumpopt.problem.required_clearance`);
 * every stage: the **dynamics residual** at the quarter points of each interval: the generalized
   forces the written motion needs minus those the written torques supply (fixed base: the joint
   torques; flight: the foot's force and moment, which must vanish, and the joint torques).
@@ -26,12 +26,12 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..metrics import evaluate_samples
-from ..problem import JumpProblem, RefineSettings
+from ..problem import JumpProblem, RefineSettings, required_clearance
 from ..robot import JOINTS, LegModel
 from ..scenarios import scenario_checks
 from ..verdict import CheckSeries, Tolerances, clearance_checks, ground_checks, joint_checks
 from .samples import flight_samples
-from .stages import Stage, StageInterpolant, clearance_ramp
+from .stages import Stage, StageInterpolant
 from .transcription import Transcription
 
 #: The fractions of each interval where the dynamics residual is measured.
@@ -178,8 +178,8 @@ def _flight(report: MeshReport, problem: JumpProblem, model: LegModel, stage: St
     tolerances = refine_tolerances(settings)
     instants, owners = interior_instants(interpolant, settings.samples_per_interval)
     samples = flight_samples(model, interpolant, instants)
-    # the clearance above the take-off plane, ramped as the NLP's
-    required = problem.flight.clearance * clearance_ramp(instants / interpolant.duration)
+    # the clearance above the take-off plane, as the NLP requires it
+    required = required_clearance(problem.flight.clearance, instants, interpolant.duration)
     fold(report, stage.name, joint_checks(problem, samples, stage.name, tolerances)
          + clearance_checks(model, problem, samples, required, tolerances), owners, settings)
     residual_instants, residual_owners = _residual_instants(interpolant)
