@@ -14,7 +14,7 @@ the plan's own) on such a trajectory, with one difference: **N ≥ 0 is judged u
 falls below** ``metrics.zmp_force_threshold``·M·g **for the last time**. At take-off the planned
 motion leaves the nominal plane with zero force; at another tilt the same motion needs
 N_s = M·g·(cos φ_s − cos φ) there, a pull of ≈ M·g·sin φ·|φ_s − φ| for the tilt that is steeper
-(0.6 % of M·g at 10° ± 2°): the foot leaves that plane that much earlier, with the ground carrying
+(0.7 % of M·g at 10° + 2°): the foot leaves that plane that much earlier, with the ground carrying
 less than the threshold share of the weight, which is no failure of the plan. The verdict
 (:func:`jumpopt.judge.plan_checks`) and the optimizer's mesh refinement
 (:func:`jumpopt.ocp.refine.measure`) both use these checks; :func:`scenario_margins` reads each
