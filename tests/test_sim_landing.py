@@ -47,6 +47,8 @@ def test_the_landing_is_played_then_the_crouch_is_held(plan, raw, report):
     assert abs(m.touchdown_time - m.touchdown_time_plan) < 5e-3
     assert report.check("final_posture").passed and report.check("final_rest").passed
     assert report.check("no_liftoff").passed
+    # the foot is placed (no speed along the plane at touchdown): the sole does not slide
+    assert report.check("landing_slip").passed and m.landing_slip_max < 5e-4
     after = raw.t > end                          # the hold: PD on the crouch plus its final torque
     assert np.allclose(raw.values["q_ref"][after], plan.trajectory.q[-1])
 
