@@ -83,3 +83,18 @@ def test_the_verdict_checks_the_optimizers_requirement(cleared):
     high = clearance_checks(model, cleared.problem, flight, required_clearance(0.02, t, t[-1]))[0]
     assert not high.holds and high.excess[0] <= 1e-9 and high.excess[-1] <= 1e-9
     assert 0.2 * t[-1] < high.t[high.worst] - flight.t[0] < 0.8 * t[-1]
+
+
+def test_fatrop_solves_the_whole_jump_with_its_clearance():
+    """The clearance reads each knot's own copy of the flight's duration, so the NLP keeps the
+    stage-wise structure FATROP detects; both solvers reach the same optimum."""
+    settings = {"method": "collocation", "phases": ["pushoff", "flight", "landing"],
+                "collocation.knots": 20, "flight.knots": 10, "landing.knots": 10,
+                "flight.clearance": ACTIVE_CLEARANCE, "collocation.refine": False}
+    planner = CollocationPlanner()
+    results = [planner.solve(with_overrides(case_problem(3, "exact"),
+                                            {**settings, "collocation.solver": solver}))
+               for solver in ("ipopt", "fatrop")]
+    assert all(r.success for r in results), [r.message for r in results]
+    ipopt, fatrop = (r.solver["objective"] for r in results)
+    assert fatrop == pytest.approx(ipopt, rel=1e-5)

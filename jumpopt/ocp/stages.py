@@ -490,9 +490,9 @@ class FlightStage(Stage):
         self.add("dynamics", (forces - actuation)[:, 1:], 0.0, 0.0, self.offset + 1, 1.0)
         heights = floating.plane_heights.map(n)(v["q"], ca.repmat(phi, 1, n))
         fractions = np.asarray(self.mesh.fractions)
-        duration = v["duration"][0, 0]
         if n > 2:
-            required = self._required_clearance(par, duration, fractions[1:-1])
+            # each knot's own copy of the duration, so the constraint stays stage-wise (FATROP)
+            required = self._required_clearance(par, v["duration"][:, 1:n - 1], fractions[1:-1])
             self.add("clearance", heights[:, 1:n - 1] - required, 0.0, math.inf, self.offset + 1,
                      0.01)
         powers = [_smoothed_power(v["tau"], v["qd"][3:, :])]
@@ -503,14 +503,15 @@ class FlightStage(Stage):
             self.add("mid_dynamics", forces_mid - actuation_mid, 0.0, 0.0, self.offset, 1.0)
             heights_mid = floating.plane_heights.map(n - 1)(q_mid, ca.repmat(phi, 1, n - 1))
             middles = (fractions[:-1] + fractions[1:]) / 2
-            required = self._required_clearance(par, duration, middles)
+            required = self._required_clearance(par, v["duration"][:, :-1], middles)
             self.add("mid_clearance", heights_mid - required, 0.0, math.inf, self.offset, 0.01)
             powers.append(_smoothed_power(v["tau_mid"], qd_mid[3:, :]))
         self._powers = powers
 
     @staticmethod
     def _required_clearance(par, duration, fractions):
-        """The height toe and heel need at flight-time ``fractions`` (2 × len(fractions)):
+        """The height toe and heel need at flight-time ``fractions`` (2 × len(fractions)), with
+        ``duration`` the flight's duration as carried by the knot of each column (1 × len):
         :func:`jumpopt.problem.required_clearance` of ``flight.clearance``."""
         t = duration * ca.DM(fractions).T
         return ca.repmat(required_clearance(par["clearance"], t, duration), 2, 1)
