@@ -55,12 +55,6 @@ WARM_START_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-6, "mu_strat
 #: IPOPT settings of a cold start (measured: ~14 iterations on the paper cases against ~40 with the
 #: defaults; benchmarks/bench_collocation.py).
 COLD_START_OPTIONS = {"mu_strategy": "adaptive", "bound_mult_init_method": "mu-based"}
-#: Knots (all stages together) from which IPOPT's MUMPS orders the KKT matrix by approximate
-#: minimum fill (AMF, ``mumps_pivot_order: 2``) instead of its own choice, unless
-#: ``collocation.ipopt_options`` sets the ordering. Measured on case 3 (benchmarks/bench_scaling.py,
-#: docs/optimizer.md): the same iterations and optimum with either; AMF is faster from N = 800 on
-#: (0.5–0.95x the time at N = 1000 over four runs on the loaded machine), not below.
-AMF_FROM_KNOTS = 800
 #: Statuses CasADi reports for a converged IPOPT or FATROP solve.
 _CONVERGED = {"Solve_Succeeded", "Solved_To_Acceptable_Level", "Success"}
 #: Limit families a failure report tries relaxing, one at a time.
@@ -301,8 +295,6 @@ def _solver_options(problem: JumpProblem, warm: bool) -> dict[str, Any]:
              "max_iter": settings.max_iterations, "tol": settings.tolerance,
              "constr_viol_tol": settings.tolerance}
     ipopt.update(WARM_START_OPTIONS if warm else COLD_START_OPTIONS)
-    if sum(stage_knots(problem)) >= AMF_FROM_KNOTS:
-        ipopt["mumps_pivot_order"] = 2
     ipopt.update(settings.ipopt_options)
     return {"print_time": False, "error_on_fail": False, "ipopt": ipopt}
 

@@ -12,7 +12,7 @@ from conftest import PROBLEMS
 from jumpopt.cli import main
 from jumpopt.errors import ProblemError
 from jumpopt.heuristic import plan_heuristic
-from jumpopt.optimizer import AMF_FROM_KNOTS, CollocationPlanner, _solver_options
+from jumpopt.optimizer import CollocationPlanner
 from jumpopt.problem import load_problem, with_overrides
 from jumpopt.reproduce import case_problem
 from jumpopt.result import PlanResult
@@ -330,19 +330,9 @@ def test_a_plan_at_its_torque_limit_is_refined_until_the_verdict_holds(planner):
     assert not plan_verdict(single).ok
 
 
-def test_mumps_orders_by_minimum_fill_from_the_knot_count_up():
-    """From AMF_FROM_KNOTS knots IPOPT's MUMPS uses the AMF ordering, cold and warm, unless the
-    problem sets the ordering itself."""
-    small = optimized(3)
-    large = optimized(3, **{"collocation.knots": AMF_FROM_KNOTS})
-    chosen = with_overrides(large, {"collocation.ipopt_options": {"mumps_pivot_order": 7}})
-    assert "mumps_pivot_order" not in _solver_options(small, warm=False)["ipopt"]
-    assert _solver_options(large, warm=False)["ipopt"]["mumps_pivot_order"] == 2
-    assert _solver_options(large, warm=True)["ipopt"]["mumps_pivot_order"] == 2
-    assert _solver_options(chosen, warm=False)["ipopt"]["mumps_pivot_order"] == 7
-
-
 def test_the_amf_ordering_reaches_the_same_optimum(planner, flat):
+    """MUMPS' AMF ordering (``ipopt_options: {mumps_pivot_order: 2}``, allowed) changes how the
+    KKT systems are factorized, not the iterates: the same optimum in as many iterations."""
     amf = planner.solve(optimized(3, **{"collocation.ipopt_options": {"mumps_pivot_order": 2}}))
     assert amf.success
     assert amf.solver["objective"] == pytest.approx(flat.solver["objective"], rel=1e-6)
