@@ -73,6 +73,13 @@ def _check_depth(text: str, path: Path) -> None:
                                        f"{MAX_DEPTH} levels of mappings and lists")
             elif isinstance(event, yaml.MappingEndEvent | yaml.SequenceEndEvent):
                 depth -= 1
+    except yaml.MarkedYAMLError as exc:
+        # libyaml 0.2.5 and later refuse nesting beyond 1000 levels while scanning ahead, before
+        # the events above reach the cap: the same refusal, in the same words
+        if "maximum nesting depth" not in str(exc) or exc.problem_mark is None:
+            raise
+        raise ProblemError(f"{path}: line {exc.problem_mark.line + 1}: nested deeper than "
+                           f"{MAX_DEPTH} levels of mappings and lists") from None
     finally:
         loader.dispose()
 
