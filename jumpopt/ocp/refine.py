@@ -94,11 +94,9 @@ def interior_instants(interpolant: StageInterpolant, per_interval: int
     return instants, owners
 
 
-def _limits(problem: JumpProblem):
-    links = problem.robot.links
-    position = np.array([link.limits.position for link in links])
-    return (position, np.array([link.limits.velocity for link in links]),
-            np.array([link.limits.torque for link in links]))
+def _torque_limits(problem: JumpProblem) -> np.ndarray:
+    """Each joint's torque limit [N·m], (3,): the scale of its dynamics residual."""
+    return np.array([link.limits.torque for link in problem.robot.links])
 
 
 #: Each verdict check's name in the refinement report, the :class:`RefineSettings` tolerance that
@@ -166,7 +164,7 @@ def _stance(report: MeshReport, problem: JumpProblem, model: LegModel, stage: St
     residual_instants, residual_owners = _residual_instants(interpolant)
     q, qd, qdd, tau = interpolant(residual_instants)
     needed = model.evaluate(q, qd, qdd, problem.tilt)["tau"]
-    _, _, limits = _limits(problem)
+    limits = _torque_limits(problem)
     for k, joint in enumerate(JOINTS):
         report.record(stage.name, f"dynamics.{joint}", np.abs(needed[:, k] - tau[:, k]) / limits[k],
                       residual_owners, settings.residual, "of the torque limit")
@@ -193,7 +191,7 @@ def _flight(report: MeshReport, problem: JumpProblem, model: LegModel, stage: St
     report.record(stage.name, "dynamics.foot_moment",
                   np.abs(forces[:, 2]) / (weight * model.foot_length), residual_owners,
                   settings.residual, "of M·g·l_foot")
-    _, _, limits = _limits(problem)
+    limits = _torque_limits(problem)
     for k, joint in enumerate(JOINTS):
         report.record(stage.name, f"dynamics.{joint}",
                       np.abs(forces[:, 3 + k] - tau[:, k]) / limits[k], residual_owners,
