@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from .columns import Columns
 from .errors import PostureError, ProblemError
 from .flight import Landing, paper_landing_estimate
 from .freeflight import FLIGHT_MODES, fly
@@ -90,16 +91,10 @@ class _ReducedKinematics:
         jac = ca.mtimes(model.com_jacobian(q, phi), S)
         rd = ca.solve(jac, com_velocity)
         bias = model.com_acceleration(q, ca.mtimes(S, rd), ca.SX.zeros(3), phi)   # J̇·q̇
-        self.newton = ca.Function("ik_newton", [r, target, phi], [model.com(q, phi) - target, jac])
-        self.rates = ca.Function("ik_rates", [r, com_velocity, com_acceleration, phi],
-                                 [rd, ca.solve(jac, com_acceleration - bias)])
-        self._maps: dict[tuple[str, int], ca.Function] = {}
-
-    def mapped(self, name: str, count: int) -> ca.Function:
-        key = (name, count)
-        if key not in self._maps:
-            self._maps[key] = getattr(self, name).map(count)
-        return self._maps[key]
+        self.newton = Columns(ca.Function("ik_newton", [r, target, phi],
+                                          [model.com(q, phi) - target, jac]))
+        self.rates = Columns(ca.Function("ik_rates", [r, com_velocity, com_acceleration, phi],
+                                         [rd, ca.solve(jac, com_acceleration - bias)]))
 
 
 @functools.lru_cache(maxsize=8)
@@ -147,11 +142,11 @@ def solve_inverse_kinematics(model: LegModel, phi: float, heights: np.ndarray, c
     fraction = (heights - heights[0]) / span if span != 0 else np.zeros(count)
     r = start[None, :] + fraction[:, None] * (end - start)[None, :]
     targets = np.vstack([heights, np.full(count, com_y)])
-    newton = _reduced(model).mapped("newton", count)
+    newton = _reduced(model).newton
     for _ in range(_IK_MAX_ITERATIONS):
         residual, jac = newton(r.T, targets, phi)
-        residual = np.asarray(residual).T                     # (n, 2)
-        jac = np.asarray(jac).reshape(2, count, 2).transpose(1, 0, 2)   # (n, 2, 2)
+        residual = residual.T                                 # (n, 2)
+        jac = jac.reshape(2, 2, count).transpose(2, 1, 0)     # (n, 2, 2), column-major per sample
         if np.max(np.abs(residual)) <= _IK_TOLERANCE:
             return r
         try:
@@ -171,9 +166,9 @@ def _joint_rates(model: LegModel, phi: float, r: np.ndarray, law: ComLaw, t: np.
     count = t.shape[0]
     velocity = np.vstack([law.velocity(t), np.full(count, com_y_velocity)])
     acceleration = np.vstack([law.acceleration(t), np.zeros(count)])
-    rd, rdd = _reduced(model).mapped("rates", count)(r.T, velocity, acceleration, phi)
+    rd, rdd = _reduced(model).rates(r.T, velocity, acceleration, phi)
     S = _REDUCED_TO_JOINTS
-    return np.asarray(rd).T @ S.T, np.asarray(rdd).T @ S.T
+    return rd.T @ S.T, rdd.T @ S.T
 
 
 def backward_differences(values: np.ndarray, step: float) -> np.ndarray:

@@ -32,6 +32,7 @@ import casadi as ca
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
+from .columns import Columns
 from .errors import RobotError
 from .plane import normal as plane_normal
 from .plane import normal_tangential, sole_angle
@@ -381,7 +382,6 @@ class LegModel:
         self.total_mass = spec.total_mass
         self.gravity = spec.gravity
         self.foot_length = spec.foot.length
-        self._maps: dict[int, ca.Function] = {}
         functions = cached_functions(f"fixed-base leg {spec.dynamics_fingerprint()}",
                                      FIXED_BASE_FUNCTIONS, lambda: _fixed_base_functions(spec))
         for name, function in functions.items():
@@ -393,10 +393,9 @@ class LegModel:
         return FloatingBase(self.spec)
 
     # -- numeric helpers ---------------------------------------------------------------------
-    def _mapped(self, count: int) -> ca.Function:
-        if count not in self._maps:
-            self._maps[count] = self._evaluate.map(count)
-        return self._maps[count]
+    @functools.cached_property
+    def _columns(self) -> Columns:
+        return Columns(self._evaluate)
 
     def evaluate(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
                  phi: float) -> dict[str, np.ndarray]:
@@ -406,8 +405,7 @@ class LegModel:
         (n,) or (n, k), keyed by the names of :data:`EVALUATION_OUTPUTS`.
         """
         q, qd, qdd = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (q, qd, qdd))
-        count = q.shape[0]
-        out = np.asarray(self._mapped(count)(q.T, qd.T, qdd.T, phi)).T
+        out = self._columns(q.T, qd.T, qdd.T, phi)[0].T
         result, row = {}, 0
         for name, size in EVALUATION_OUTPUTS:
             block = out[:, row:row + size]
