@@ -1,75 +1,90 @@
-"""A CasADi SX function evaluated at many samples at once: numpy's vector operations.
+"""A CasADi SX function evaluated at many samples at once, as Python code of its instructions.
 
 CasADi's ``Function.map(n)`` runs the function's SX instructions once per sample in its virtual
-machine (about 15 ns an instruction here, plus converting the arguments and results). Evaluating
-each instruction once for all samples as a numpy operation on a vector of them costs about 1 µs
-an instruction, whatever the count: at the 2002 instants of a dense verdict, the model's
-482-instruction evaluation takes 2.3 ms instead of 17 ms, the heuristic's inverse-kinematics step
-0.7 ms instead of 4.6 ms.
+machine (about 15 ns an instruction here) after converting the arguments, and each call costs
+about 0.2 ms of conversions whatever the count. :class:`Columns` translates the instruction list
+once into a Python function, one line per instruction, and runs it
 
-The numbers are the same, bit for bit. The functions owning the formulas stay the CasADi
-functions (:mod:`jumpopt.robot`); this module only replays their instructions in order, each
-operation being the same IEEE double operation the virtual machine performs (sums, products,
-quotients, squares, negations, square roots; sines and cosines from the C library's ``sin``/``cos``,
-as CasADi's: numpy calls the same functions for float64 on this platform, which
-``tests/test_columns.py`` checks). A function using an operation outside :data:`_UNARY` and
-:data:`_BINARY`, and a call with fewer than :data:`NUMPY_FROM` samples (where CasADi's call is
-cheaper than a numpy operation per instruction), are evaluated by CasADi's own map.
+* on numpy vectors holding every sample (from :data:`NUMPY_FROM` samples on): about 1 µs an
+  instruction whatever the count; at the 2002 instants of a dense verdict the model's
+  482-instruction evaluation takes 2 ms instead of 17 ms;
+* on Python floats, one sample after the other, below that (the bisection steps of a threshold
+  crossing, the single instants of a probe): about 60 ns an instruction; one sample of the
+  model's evaluation takes 0.08 ms instead of 0.33 ms.
+
+The numbers are CasADi's, bit for bit. The functions owning the formulas stay the CasADi
+functions (:mod:`jumpopt.robot`); the translation replays their instructions in their order, each
+the same IEEE double operation the virtual machine performs (sums, differences, products,
+quotients, squares as x·x, negations, square roots; sines and cosines from the C library, as
+CasADi's: Python's ``math`` and numpy call the same functions for doubles on this platform,
+which ``tests/test_columns.py`` checks). A function with an operation outside :data:`_OPERATIONS`,
+and a float evaluation that raises (a division by zero, the sine of an infinity, where CasADi
+returns inf or nan), are evaluated by CasADi's own map.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
-#: From this many samples on, the instructions run as numpy vector operations; below, as one
-#: call of CasADi's map (cheaper for a handful of samples: 0.2 ms against 0.7 ms for one sample
-#: of the model's evaluation; 2 ms against 0.9 ms at 201 samples).
-NUMPY_FROM = 32
+#: From this many samples on, the instructions run on numpy vectors of all the samples (about
+#: 0.8 ms for the model's 482 instructions, whatever the count); below, on Python floats, one
+#: sample after the other (about 30 µs each).
+NUMPY_FROM = 24
 
-_UNARY: dict[int, Callable[[np.ndarray], np.ndarray]] = {
-    ca.OP_NEG: np.negative, ca.OP_SQ: np.square, ca.OP_SQRT: np.sqrt, ca.OP_SIN: np.sin,
-    ca.OP_COS: np.cos, ca.OP_TWICE: lambda x: x + x, ca.OP_INV: lambda x: 1.0 / x,
+#: The translation of each supported SX operation (``{0}``, ``{1}``: its arguments).
+_OPERATIONS: dict[int, str] = {
+    ca.OP_ADD: "{0} + {1}", ca.OP_SUB: "{0} - {1}", ca.OP_MUL: "{0} * {1}", ca.OP_DIV: "{0} / {1}",
+    ca.OP_NEG: "-{0}", ca.OP_SQ: "{0} * {0}", ca.OP_TWICE: "{0} + {0}", ca.OP_INV: "1.0 / {0}",
+    ca.OP_SQRT: "sqrt({0})", ca.OP_SIN: "sin({0})", ca.OP_COS: "cos({0})",
 }
-_BINARY: dict[int, Callable[[np.ndarray, np.ndarray], np.ndarray]] = {
-    ca.OP_ADD: np.add, ca.OP_SUB: np.subtract, ca.OP_MUL: np.multiply, ca.OP_DIV: np.divide,
-}
-# Steps of the compiled program (first entry of each tuple).
-_CONSTANT, _INPUT, _OUTPUT, _UNARY_STEP, _BINARY_STEP = range(5)
+_VECTOR_NAMES = {"sqrt": np.sqrt, "sin": np.sin, "cos": np.cos, "inf": math.inf, "nan": math.nan}
+_FLOAT_NAMES = {"sqrt": math.sqrt, "sin": math.sin, "cos": math.cos, "inf": math.inf,
+                "nan": math.nan}
 
 
-def _program(function: ca.Function) -> list[tuple] | None:
-    """The instructions of an SX ``function`` as steps over a work list, or None if one of them
-    has no numpy counterpart here."""
-    steps: list[tuple] = []
+def _source(function: ca.Function) -> str | None:
+    """Python source of ``evaluate(a0, …, out0, …)``: ``a<i>[k]`` is nonzero k of input i (a
+    float or a vector of samples), ``out<j>[k]`` receives nonzero k of output j. None if an
+    instruction has no translation."""
+    inputs = ", ".join(f"a{i}" for i in range(function.n_in()))
+    outputs = ", ".join(f"out{j}" for j in range(function.n_out()))
+    lines = [f"def evaluate({inputs}, {outputs}):"]
     for k in range(function.n_instructions()):
         op = function.instruction_id(k)
         args, results = function.instruction_input(k), function.instruction_output(k)
         if op == ca.OP_CONST:
-            steps.append((_CONSTANT, results[0], float(function.instruction_constant(k))))
+            lines.append(f"    w{results[0]} = {float(function.instruction_constant(k))!r}")
         elif op == ca.OP_INPUT:
-            steps.append((_INPUT, results[0], args[0], args[1]))
+            lines.append(f"    w{results[0]} = a{args[0]}[{args[1]}]")
         elif op == ca.OP_OUTPUT:
-            steps.append((_OUTPUT, args[0], results[0], results[1]))
-        elif op in _UNARY:
-            steps.append((_UNARY_STEP, results[0], _UNARY[op], args[0]))
-        elif op in _BINARY:
-            steps.append((_BINARY_STEP, results[0], _BINARY[op], args[0], args[1]))
+            lines.append(f"    out{results[0]}[{results[1]}] = w{args[0]}")
+        elif op in _OPERATIONS:
+            expression = _OPERATIONS[op].format(*(f"w{a}" for a in args))
+            lines.append(f"    w{results[0]} = {expression}")
         else:
             return None
-    return steps
+    return "\n".join(lines) + "\n"
+
+
+def _compiled(source: str, names: dict[str, Any], label: str) -> Callable[..., None]:
+    namespace = dict(names)
+    exec(compile(source, f"<jumpopt.columns {label}>", "exec"), namespace)   # noqa: S102
+    return namespace["evaluate"]
 
 
 class Columns:
-    """``function`` (a CasADi Function of dense column-vector or scalar inputs) evaluated at many
-    samples, each sample one column.
+    """``function`` (a CasADi Function of dense column-vector inputs) evaluated at many samples,
+    each sample one column.
 
-    Call it with one array per input, of shape (size_i, n) (one column per sample) or a scalar
-    shared by every sample (a float, for a 1×1 input); it returns one array per output, of shape
-    (rows·cols, n): each sample's output matrix flattened column-major (CasADi's order), structural
-    zeros included. The values equal ``function.map(n)``'s bit for bit.
+    Call it with one numpy array per input, of shape (size_i, n) (one column per sample), or a
+    float shared by every sample (for a 1×1 input); it returns one array per output, of shape
+    (rows·cols, n): each sample's output matrix flattened column-major (CasADi's order),
+    structural zeros included. The values equal ``function.map(n)``'s bit for bit.
     """
 
     def __init__(self, function: ca.Function):
@@ -79,33 +94,45 @@ class Columns:
                 raise ValueError(f"{function.name()}: input {i} is not a dense column vector")
         self.function = function
         self._outputs = [function.sparsity_out(i) for i in range(function.n_out())]
-        self._program = _program(function) if function.is_a("SXFunction") else None
-        self._work = function.sz_w()
+        self._sizes = [sparsity.nnz() for sparsity in self._outputs]
+        self._dense_outputs = [sparsity.is_dense() for sparsity in self._outputs]
+        source = _source(function) if function.is_a("SXFunction") else None
+        self._vector = self._float = None
+        if source is not None:
+            self._vector = _compiled(source, _VECTOR_NAMES, function.name())
+            self._float = _compiled(source, _FLOAT_NAMES, function.name())
         self._maps: dict[int, ca.Function] = {}
 
     def __call__(self, *inputs: np.ndarray | float) -> list[np.ndarray]:
-        count = max((np.shape(x)[1] for x in inputs if np.ndim(x) == 2), default=1)
-        if self._program is None or count < NUMPY_FROM:
+        vectors = [isinstance(x, np.ndarray) and x.ndim == 2 for x in inputs]
+        count = max((x.shape[1] for x, v in zip(inputs, vectors, strict=True) if v), default=1)
+        if self._vector is None:
             return self._mapped(count, inputs)
-        arrays = [np.ascontiguousarray(x, dtype=float) if np.ndim(x) == 2 else float(x)
-                  for x in inputs]
-        work: list = [None] * self._work
-        nonzeros = [np.zeros((s.nnz(), count)) for s in self._outputs]
+        if count >= NUMPY_FROM:
+            nonzeros = self._vectors(count, inputs, vectors)
+        else:
+            try:
+                nonzeros = self._floats(count, inputs, vectors)
+            except (ArithmeticError, ValueError):    # CasADi gives inf or nan there: use it
+                return self._mapped(count, inputs)
+        return [values if dense else self._dense(sparsity, values) for sparsity, dense, values
+                in zip(self._outputs, self._dense_outputs, nonzeros, strict=True)]
+
+    def _vectors(self, count: int, inputs: tuple, vectors: list[bool]) -> list[np.ndarray]:
+        arrays = [np.ascontiguousarray(x, dtype=float) if v else (float(x),)
+                  for x, v in zip(inputs, vectors, strict=True)]
+        nonzeros = [np.zeros((size, count)) for size in self._sizes]
         with np.errstate(all="ignore"):          # CasADi yields inf and nan silently, as here
-            for step in self._program:
-                kind = step[0]
-                if kind == _BINARY_STEP:
-                    work[step[1]] = step[2](work[step[3]], work[step[4]])
-                elif kind == _UNARY_STEP:
-                    work[step[1]] = step[2](work[step[3]])
-                elif kind == _CONSTANT:
-                    work[step[1]] = step[2]
-                elif kind == _INPUT:
-                    value = arrays[step[2]]
-                    work[step[1]] = value[step[3]] if isinstance(value, np.ndarray) else value
-                else:
-                    nonzeros[step[2]][step[3]] = work[step[1]]
-        return [self._dense(s, values) for s, values in zip(self._outputs, nonzeros, strict=True)]
+            self._vector(*arrays, *nonzeros)
+        return nonzeros
+
+    def _floats(self, count: int, inputs: tuple, vectors: list[bool]) -> list[np.ndarray]:
+        columns = [x.T.tolist() if v else [(float(x),)] * count
+                   for x, v in zip(inputs, vectors, strict=True)]
+        outputs = [[[0.0] * size for size in self._sizes] for _ in range(count)]
+        for arguments, results in zip(zip(*columns, strict=True), outputs, strict=True):
+            self._float(*arguments, *results)
+        return [np.array([results[k] for results in outputs]).T for k in range(len(self._sizes))]
 
     @staticmethod
     def _dense(sparsity: ca.Sparsity, values: np.ndarray) -> np.ndarray:

@@ -33,7 +33,7 @@ def test_model_evaluation_is_casadis_bit_for_bit(model, count):
     ours = columns(q, qd, qdd, phi)
     assert len(ours) == 1 and ours[0].shape == (model._evaluate.size1_out(0), count)
     assert np.array_equal(ours[0], _casadi(model._evaluate, (q, qd, qdd, phi), count)[0])
-    few = columns(q[:, :3], qd[:, :3], qdd[:, :3], phi)       # below NUMPY_FROM: CasADi's map
+    few = columns(q[:, :3], qd[:, :3], qdd[:, :3], phi)       # below NUMPY_FROM: on floats
     assert np.array_equal(few[0], ours[0][:, :3])
 
 
@@ -53,19 +53,21 @@ def test_inverse_kinematics_functions_are_casadis_bit_for_bit(model):
         assert all(np.array_equal(a, b) for a, b in zip(ours, reference, strict=True))
 
 
-def test_sparse_outputs_operations_without_numpy_form_and_nonfinite_values():
+@pytest.mark.parametrize("count", [5, 64])     # on floats, on vectors
+def test_sparse_outputs_operations_without_translation_and_nonfinite_values(count):
     x, y = ca.SX.sym("x"), ca.SX.sym("y", 2)
     sparse = ca.SX(3, 2)
     sparse[0, 0], sparse[2, 1] = x * y[0], ca.sqrt(y[1]) / x    # 4 structural zeros
-    count = 64
     rng = np.random.default_rng(1)
-    xs, ys = rng.uniform(-1.0, 1.0, (1, count)), rng.uniform(-1.0, 1.0, (2, count))
+    xs, ys = rng.uniform(-1.0, 1.0, (1, count)), rng.uniform(0.1, 1.0, (2, count))
     xs[0, :3] = 0.0                                              # divisions by zero: inf, nan
     function = ca.Function("f", [x, y], [sparse, ca.vertcat(-y[0], ca.cos(x) ** 2)])
     ours = Columns(function)(xs, ys)
     assert ours[0].shape == (6, count) and not ours[0][[1, 2, 3, 4]].any()
     with np.errstate(all="ignore"):
         assert np.array_equal(ours[0][5], np.sqrt(ys[1]) / xs[0], equal_nan=True)
+    finite = Columns(function)(xs[:, 3:], ys[:, 3:])           # no inf or nan on the way
+    assert all(np.array_equal(a, b[:, 3:]) for a, b in zip(finite, ours, strict=True))
     assert all(np.array_equal(a, b, equal_nan=True)
                for a, b in zip(ours, _casadi(function, (xs, ys), count), strict=True))
     other = ca.Function("g", [x, y], [ca.atan2(y[0], x) + ca.tan(y[1])])   # no numpy form here
