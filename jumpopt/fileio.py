@@ -20,6 +20,7 @@ import json
 import os
 import shutil
 import tempfile
+import threading
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -107,16 +108,42 @@ def rows_csv(rows: list[dict[str, Any]], cell: Any = str) -> str:
     return buffer.getvalue()
 
 
+_UMASK_LOCK = threading.Lock()
+
+
 def _umask() -> int:
-    current = os.umask(0)
-    os.umask(current)
-    return current
+    """The process's umask, read without changing it where the system shows it (Linux's
+    ``/proc/self/status``): setting it to read it back would, for a moment, apply to files
+    other threads create (a sweep writes its points from several threads)."""
+    with contextlib.suppress(OSError, ValueError):
+        with open("/proc/self/status", encoding="ascii") as status:
+            for line in status:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    with _UMASK_LOCK:
+        current = os.umask(0)
+        os.umask(current)
+        return current
 
 
 def write_text(target: str | Path, text: str) -> None:
     """Write ``text`` (UTF-8) to ``target`` atomically."""
     with atomic_path(target) as temporary:
         temporary.write_text(text, encoding="utf-8")
+
+
+def write_new(path: str | Path, text: str) -> None:
+    """Write ``text`` (UTF-8) to the new file ``path`` in place and flush it to disk.
+
+    Only for a file of a folder that is not visible yet (the temporary folder of
+    :func:`atomic_folder`): the folder, swapped in whole, is what appears complete or not at all,
+    so its files need no temporary names of their own. The flush to disk before the swap keeps
+    the guarantee across a crash of the system: a folder in place holds its whole files.
+    """
+    with open(path, "x", encoding="utf-8") as stream:
+        stream.write(text)
+        stream.flush()
+        os.fsync(stream.fileno())
 
 
 def json_text(data: Any) -> str:

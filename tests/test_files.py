@@ -227,3 +227,52 @@ def test_leftovers_of_an_interrupted_write_do_not_block_a_folder(tmp_path):
     (variant / f"{TEMPORARY_PREFIX}0000.x1").mkdir(parents=True)
     SweepStore.open(folder, tiny_sweep())
     assert list(variant.iterdir()) == []
+
+
+# -- sweep points: written by threads of the sweep's process, each folder whole ----------------
+def test_every_file_of_a_sweep_point_is_on_disk_before_its_folder_appears(tmp_path, monkeypatch):
+    import jumpopt.fileio as fileio
+    from jumpopt.sweep import run_sweep
+
+    flushed, appeared = set(), []
+    fsync, swap_in = os.fsync, fileio._swap_in
+
+    def recording_fsync(fd):
+        fsync(fd)
+        flushed.add(os.fstat(fd).st_ino)
+
+    def recording_swap_in(temporary, target):
+        if target.parent.name == "heuristic":
+            appeared.append(sorted(p.name for p in temporary.iterdir()))
+            assert {p.stat().st_ino for p in temporary.iterdir()} <= flushed, "not flushed"
+        swap_in(temporary, target)
+
+    monkeypatch.setattr(fileio.os, "fsync", recording_fsync)
+    monkeypatch.setattr(fileio, "_swap_in", recording_swap_in)
+    run_sweep(tiny_sweep(), tmp_path / "s", executor="serial", figures=False)
+    assert appeared == [[RECORD_FILE, SUMMARY_FILE, TRAJECTORY_FILE]] * 2
+    assert not leftovers(tmp_path)
+    mode = os.stat(tmp_path / "s" / "points" / "heuristic" / "0001" / SUMMARY_FILE).st_mode
+    assert mode & 0o777 == 0o666 & ~fileio._umask()
+
+
+def test_a_failed_point_write_stops_the_sweep_naming_the_file_and_leaves_no_part(tmp_path,
+                                                                               monkeypatch):
+    import jumpopt.sweep.store as store_module
+    from jumpopt.sweep import run_sweep
+
+    write_new = store_module.write_new
+
+    def full_at_the_second_point(path, text):
+        if path.parent.name.startswith(f"{TEMPORARY_PREFIX}0001.") and path.name == SUMMARY_FILE:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+        write_new(path, text)
+
+    monkeypatch.setattr(store_module, "write_new", full_at_the_second_point)
+    with pytest.raises(OutputError, match=r"points/heuristic/0001/summary\.json: cannot write: "
+                                          r"No space left on device"):
+        run_sweep(tiny_sweep(), tmp_path / "s", executor="serial", figures=False)
+    points = tmp_path / "s" / "points" / "heuristic"
+    assert sorted(p.name for p in points.iterdir()) == ["0000"] and not leftovers(tmp_path)
+    monkeypatch.undo()
+    assert set(SweepStore.open(tmp_path / "s", tiny_sweep()).done) == {("heuristic", 0)}

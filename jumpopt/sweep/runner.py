@@ -252,20 +252,27 @@ def _task(sweep: Sweep, key: TaskKey, warm_files: dict[str, str | None] | None,
 
 class _RecentFiles:
     """The result texts of the last few finished tasks, so that a neighbour's warm start does not
-    wait for them to reach the disk (older ones are read back from the folder)."""
+    wait for them to reach the disk (older ones are read back from the folder). A task's texts
+    stay here until its folder is written, however many tasks finish meanwhile."""
 
     def __init__(self, store: SweepStore, size: int):
         self._store, self._size = store, size
-        self._files: collections.OrderedDict[TaskKey, dict[str, str | None]] = \
+        self._files: collections.OrderedDict[TaskKey, tuple[dict[str, str | None],
+                                                            concurrent.futures.Future]] = \
             collections.OrderedDict()
 
-    def put(self, key: TaskKey, files: dict[str, str | None]) -> None:
-        self._files[key] = files
+    def put(self, key: TaskKey, files: dict[str, str | None],
+            saved: concurrent.futures.Future) -> None:
+        """Keep ``files``, the texts of ``key``'s result, whose save is the future ``saved``."""
+        self._files[key] = (files, saved)
         while len(self._files) > self._size:
-            self._files.popitem(last=False)
+            oldest = next(iter(self._files))
+            if not self._files[oldest][1].done():
+                break
+            del self._files[oldest]
 
     def get(self, key: TaskKey) -> dict[str, str | None]:
-        return self._files[key] if key in self._files else self._store.result_texts(*key)
+        return self._files[key][0] if key in self._files else self._store.result_texts(*key)
 
 
 def _record(sweep: Sweep, answer: dict[str, Any], warm: TaskKey | None) -> PointRecord:
@@ -335,13 +342,37 @@ class _PoolDied(Exception):
         self.running, self.completed = running, completed
 
 
+#: Threads of the sweep's process that write the arrived points' folders, so that waiting for
+#: the disk (each file is flushed before its folder is swapped in) never delays handing the
+#: workers their next tasks; their flushes overlap too.
+WRITER_THREADS = 4
+
+
 def _drive(sweep: Sweep, store: SweepStore, scheduler: ContinuationScheduler, pool: WorkerPool,
            warm_start: bool, bar: Any, failures: int) -> int:
     """Keep ``pool`` busy until every task is saved; returns the running count of failures.
 
     Finished tasks are marked done and new ones dispatched before the finished ones are written,
-    so the workers compute while this process writes.
+    by :data:`WRITER_THREADS` threads, so the workers compute while this process writes. Every
+    write has ended when this returns or raises; the first write that failed raises its error.
     """
+    with concurrent.futures.ThreadPoolExecutor(WRITER_THREADS, "jumpopt-save") as writers:
+        saves: list[concurrent.futures.Future] = []
+        try:
+            return _dispatch(sweep, store, scheduler, pool, warm_start, bar, failures, writers,
+                             saves)
+        finally:
+            concurrent.futures.wait(saves)
+            for save in saves:
+                if save.exception() is not None:
+                    raise save.exception()
+
+
+def _dispatch(sweep: Sweep, store: SweepStore, scheduler: ContinuationScheduler,
+              pool: WorkerPool, warm_start: bool, bar: Any, failures: int,
+              writers: concurrent.futures.Executor, saves: list[concurrent.futures.Future]) -> int:
+    """The loop of :func:`_drive`: ``saves`` collects the futures of the writes it hands to
+    ``writers``; a write that failed stops the loop with its error."""
     running: dict[concurrent.futures.Future, tuple[TaskKey, TaskKey | None]] = {}
     recent = _RecentFiles(store, size=8 * pool.capacity)
 
@@ -373,16 +404,20 @@ def _drive(sweep: Sweep, store: SweepStore, scheduler: ContinuationScheduler, po
             except Exception as error:       # noqa: BLE001 -- a bug or a solver crash in a worker:
                 record, answer = _crash(sweep, key, warm, error), {}   # recorded, retried later
             scheduler.finish(key, record.outcome in USABLE)
+            arrived.append((key, record, answer))
+        for save in saves:
+            if save.done() and save.exception() is not None:
+                raise save.exception()
+        for key, record, answer in arrived:
+            saves.append(writers.submit(store.save, record, answer))
             if record.outcome in USABLE:
-                recent.put(key, answer["files"])
-            arrived.append((record, answer))
+                recent.put(key, answer["files"], saves[-1])
         if not lost:
             fill()
-        for record, answer in arrived:
-            store.save(record, answer)
+        for _ in arrived:
             completed += 1
-            failures += record.outcome not in USABLE
             bar.update(1)
-            bar.set_postfix(failed=failures, refresh=False)
+        failures += sum(record.outcome not in USABLE for _, record, _ in arrived)
+        bar.set_postfix(failed=failures, refresh=False)
         if lost:
             raise _PoolDied([*lost, *(k for k, _ in running.values())], completed)

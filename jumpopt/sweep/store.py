@@ -40,6 +40,7 @@ from ..fileio import (
     remove_leftovers,
     rows_csv,
     write_json,
+    write_new,
     write_text,
 )
 from ..result import (
@@ -348,8 +349,8 @@ class SweepStore:
         with atomic_folder(where, lambda _: True, "sweep point") as temporary:
             for name in (TRAJECTORY_FILE, SOLUTION_FILE, SIMULATION_FILE, SUMMARY_FILE):
                 if files.get(name) is not None:
-                    write_text(temporary / name, files[name])
-            write_json(temporary / RECORD_FILE, record.to_data())
+                    write_new(temporary / name, files[name])
+            write_new(temporary / RECORD_FILE, json_text(record.to_data()))
         if record.outcome != "crash":
             self.done[(record.variant, record.point)] = record
 
