@@ -17,6 +17,7 @@ import ctypes
 import errno
 import io
 import json
+import math
 import os
 import shutil
 import tempfile
@@ -26,6 +27,8 @@ from pathlib import Path
 from typing import Any
 
 from .errors import OutputError
+
+encode_string = json.encoder.encode_basestring_ascii
 
 #: Every temporary file or folder jumpopt writes starts with this (followed by the target's name).
 TEMPORARY_PREFIX = ".jumpopt-tmp."
@@ -147,8 +150,19 @@ def write_new(path: str | Path, text: str) -> None:
 
 
 def json_text(data: Any) -> str:
-    """``data`` as the indented JSON text that :func:`write_json` writes (NaN as null)."""
-    return json.dumps(_jsonable(data), indent=2, allow_nan=False) + "\n"
+    """``data`` as the indented JSON text that :func:`write_json` writes (NaN as null).
+
+    The text of ``json.dumps(data, indent=2, allow_nan=False)`` after numpy scalars are made
+    Python numbers and non-finite floats None (:func:`_jsonable`), character for character, but
+    written by :func:`_indented`: Python's encoder formats indented JSON one value at a time in
+    Python, which made writing an optimizer's result (a few thousand numbers) take 25 ms.
+    """
+    parts: list[str] = []
+    try:
+        _indented(data, "\n", parts)
+    except _Unusual:
+        return json.dumps(_jsonable(data), indent=2, allow_nan=False) + "\n"
+    return "".join(parts) + "\n"
 
 
 def write_json(target: str | Path, data: Any) -> None:
@@ -166,6 +180,63 @@ def _jsonable(value: Any) -> Any:
     if isinstance(value, float) and value != value or value in (float("inf"), float("-inf")):
         return None
     return value
+
+
+class _Unusual(Exception):
+    """A value :func:`_indented` leaves to Python's encoder (which formats it or says why not)."""
+
+
+_NUMBER_TYPES = ({float}, {int}, {int, float})
+_CONSTANTS = {True: "true", False: "false", None: "null"}
+
+
+def _indented(value: Any, newline: str, parts: list[str]) -> None:
+    """Append the JSON text of ``_jsonable(value)``, indented by 2 from ``newline`` (a line break
+    and the current indentation), to ``parts``; lists of plain numbers in one join."""
+    kind = type(value)
+    if kind is dict:
+        if not value:
+            parts.append("{}")
+            return
+        inner = newline + "  "
+        parts.append("{")
+        separator = inner
+        for key, item in value.items():
+            parts.append(separator)
+            parts.append(encode_string(str(key)))
+            parts.append(": ")
+            _indented(item, inner, parts)
+            separator = "," + inner
+        parts.append(newline + "}")
+    elif kind is list or kind is tuple:
+        if not value:
+            parts.append("[]")
+            return
+        inner = newline + "  "
+        if set(map(type, value)) in _NUMBER_TYPES:
+            texts = list(map(repr, value))
+            if not ("nan" in texts or "inf" in texts or "-inf" in texts):
+                parts.append("[" + inner + ("," + inner).join(texts) + newline + "]")
+                return
+        parts.append("[")
+        separator = inner
+        for item in value:
+            parts.append(separator)
+            _indented(item, inner, parts)
+            separator = "," + inner
+        parts.append(newline + "]")
+    elif kind is str:
+        parts.append(encode_string(value))
+    elif kind is float:
+        parts.append(repr(value) if math.isfinite(value) else "null")
+    elif kind is int:
+        parts.append(repr(value))
+    elif value is None or kind is bool:
+        parts.append(_CONSTANTS[value])
+    elif hasattr(value, "item") and callable(value.item):    # numpy scalars
+        _indented(value.item(), newline, parts)
+    else:
+        raise _Unusual
 
 
 # -- folders ------------------------------------------------------------------------------------

@@ -3,20 +3,25 @@ sweeps that refuse a changed specification and recompute damaged points (docs/fi
 
 from __future__ import annotations
 
+import collections
 import errno
 import json
+import math
 import os
 import shutil
 import subprocess
 import threading
 import uuid
 
+import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from conftest import PROBLEMS, make_problem
 from jumpopt.cli import main
 from jumpopt.errors import OutputError, ProblemError, ResultError
-from jumpopt.fileio import TEMPORARY_PREFIX
+from jumpopt.fileio import TEMPORARY_PREFIX, json_text
 from jumpopt.planners import make_planner
 from jumpopt.result import SUMMARY_FILE, TRAJECTORY_FILE, PlanResult, text_digest
 from jumpopt.sweep import sweep_from_data
@@ -276,3 +281,32 @@ def test_a_failed_point_write_stops_the_sweep_naming_the_file_and_leaves_no_part
     assert sorted(p.name for p in points.iterdir()) == ["0000"] and not leftovers(tmp_path)
     monkeypatch.undo()
     assert set(SweepStore.open(tmp_path / "s", tiny_sweep()).done) == {("heuristic", 0)}
+
+
+def _reference_json(data) -> str:
+    """Python's own encoder on the values as :func:`jumpopt.fileio._jsonable` makes them."""
+    from jumpopt.fileio import _jsonable
+
+    return json.dumps(_jsonable(data), indent=2, allow_nan=False) + "\n"
+
+
+_SCALARS = (st.none() | st.booleans() | st.integers(-10**20, 10**20) | st.floats()
+            | st.text(max_size=8) | st.floats().map(np.float64) | st.integers(-99, 99).map(np.int64)
+            | st.booleans().map(np.bool_))
+_VALUES = st.recursive(_SCALARS, lambda inner: (
+    st.lists(inner, max_size=5) | st.lists(inner, max_size=5).map(tuple)
+    | st.lists(st.floats(), max_size=6) | st.lists(st.integers(-5, 5), max_size=4)
+    | st.dictionaries(st.text(max_size=5) | st.integers(-3, 3), inner, max_size=4)), max_leaves=30)
+
+
+@settings(max_examples=60, deadline=None)
+@given(_VALUES)
+def test_json_text_is_pythons_indented_json_character_for_character(data):
+    assert json_text(data) == _reference_json(data)
+
+
+def test_json_text_leaves_what_json_refuses_to_pythons_encoder():
+    with pytest.raises(TypeError, match="not JSON serializable"):
+        json_text({"a": [1.0, {"b": object()}]})
+    assert json_text({"a": collections.OrderedDict(x=[1.5, math.nan])}) == \
+        _reference_json({"a": {"x": [1.5, None]}})
