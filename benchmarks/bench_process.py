@@ -17,13 +17,15 @@ reference:
   (process start, worker spawn and writing included), with an empty cache as the reference, a
   filled one (its workers load the solver instead of building it), and a filled one writing the
   figures too (the command as a user types it); each beside the bare import, with its non-solver
-  share: 1 − Σ solve times / (2 × wall), read from the sweep's own ``sweep.csv``.
+  share: 1 − Σ solve times / (2 × wall), read from the sweep's own ``sweep.csv``, and its CPU
+  time (parent and workers, user + system: less sensitive to other processes than the wall);
+  with ``--before``, the filled-cache sweep run by that checkout's code too.
 
 Run from the repository root: ``python benchmarks/bench_process.py [--repeats 5]
 [--sweep-repeats 3] [--before CHECKOUT] [--json results/benchmarks/bench_process.json]``, where
 ``--before`` names a checkout of an earlier commit whose ``jumpopt solve`` is timed as well, with
-an empty and a filled solver cache (run from that folder, so it imports that code; e.g.
-``git worktree add --detach /tmp/before 7687dfc``).
+an empty and a filled solver cache, and whose filled-cache sweep is timed beside this code's (run
+from that folder, so it imports that code; e.g. ``git worktree add --detach /tmp/before 7687dfc``).
 The machine (CPU, cores) and its load average before and after are printed and stored: other
 processes inflate the times. Every timed process keeps Python's bytecode in the scratch folder
 (``PYTHONPYCACHEPREFIX``, as an installed package has its ``.pyc`` files; the untimed first runs
@@ -38,6 +40,7 @@ import csv
 import json
 import os
 import platform
+import resource
 import statistics
 import subprocess
 import sys
@@ -175,24 +178,36 @@ def preparation_figures(scratch: Path, repeats: int) -> dict[str, float]:
     }, repeats)
 
 
-def sweep_figures(scratch: Path, repeats: int) -> tuple[dict[str, float], dict[str, float]]:
-    """Median wall times of the paper_tilt sweep (2 workers) and the median non-solver share of
+def sweep_figures(scratch: Path, repeats: int, before: Path | None = None
+                  ) -> tuple[dict[str, float], dict[str, float], dict[str, float]]:
+    """Median wall times of the paper_tilt sweep (2 workers), the median non-solver share of
     each configuration: 1 − Σ solve times / (2 × wall), the share of the two workers' time not
     spent in a planner's ``solve`` (process start, verdicts, serialization, waiting for the
-    parent's writes, the figures at the end)."""
+    parent's writes, the figures at the end), and the median CPU time [s] of the sweep's
+    processes (parent and workers: user + system). With ``before``, that checkout's code runs the
+    filled-cache sweep too (its cache filled once, untimed)."""
     def command(out: Path, figures: bool) -> list[str]:
         return [sys.executable, "-m", "jumpopt", "sweep", str(SWEEP), "--out", str(out),
                 "--workers", "2", "--quiet", *(() if figures else ("--no-figures",))]
 
     filled = scratch / "sweep_filled"
     process_time(command(scratch / "sweep_fill", False), filled)
+    if before is not None:
+        process_time(command(scratch / "sweep_fill_before", False), scratch / "sweep_before",
+                     cwd=before)
     counter = iter(range(10**6))
     shares: dict[str, list[float]] = {}
+    cpu: dict[str, list[float]] = {}
 
-    def run(name: str, cache: Callable[[], Path], figures: bool) -> Callable[[], float]:
+    def run(name: str, cache: Callable[[], Path], figures: bool,
+            cwd: Path = REPO) -> Callable[[], float]:
         def timed() -> float:
             out = scratch / f"sweep{next(counter)}"
-            wall = process_time(command(out, figures), cache())
+            used = resource.getrusage(resource.RUSAGE_CHILDREN)
+            wall = process_time(command(out, figures), cache(), cwd=cwd)
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpu.setdefault(name, []).append(after.ru_utime - used.ru_utime
+                                            + after.ru_stime - used.ru_stime)
             with (out / "sweep.csv").open(newline="", encoding="utf-8") as table:
                 solving = sum(float(row["solve_time"] or 0.0) for row in csv.DictReader(table))
             shares.setdefault(name, []).append(1.0 - solving / (2 * wall))
@@ -201,13 +216,17 @@ def sweep_figures(scratch: Path, repeats: int) -> tuple[dict[str, float], dict[s
 
     configurations = {
         "paper_tilt sweep, 2 workers, empty cache": (
-            lambda: scratch / f"sweep_empty{next(counter)}", False),
-        "paper_tilt sweep, 2 workers, filled cache": (lambda: filled, False),
-        "paper_tilt sweep, 2 workers, filled cache, figures": (lambda: filled, True),
+            lambda: scratch / f"sweep_empty{next(counter)}", False, REPO),
+        "paper_tilt sweep, 2 workers, filled cache": (lambda: filled, False, REPO),
+        "paper_tilt sweep, 2 workers, filled cache, figures": (lambda: filled, True, REPO),
     }
-    walls = interleaved({name: run(name, cache, figures)
-                         for name, (cache, figures) in configurations.items()}, repeats)
-    return walls, {name: statistics.median(values) for name, values in shares.items()}
+    if before is not None:
+        configurations[f"paper_tilt sweep, filled cache, code of {before.name}"] = (
+            lambda: scratch / "sweep_before", False, before)
+    walls = interleaved({name: run(name, cache, figures, cwd)
+                         for name, (cache, figures, cwd) in configurations.items()}, repeats)
+    return (walls, {name: statistics.median(values) for name, values in shares.items()},
+            {name: statistics.median(values) for name, values in cpu.items()})
 
 
 def report(title: str, figures: dict[str, float], reference: str) -> list[str]:
@@ -233,7 +252,7 @@ def main() -> None:
         BYTECODE["prefix"] = scratch / "pycache"
         processes = process_figures(scratch, args.repeats, args.before)
         preparation = preparation_figures(scratch, args.repeats)
-        sweeps, shares = sweep_figures(scratch, args.sweep_repeats)
+        sweeps, shares, cpu = sweep_figures(scratch, args.sweep_repeats, args.before)
     after = os.getloadavg()
     lines = [f"machine: {before['cpu']}, {before['cores']} cores, Python {before['python']}; "
              f"load average before {before['load_average'][0]:.2f}, after {after[0]:.2f}"]
@@ -243,7 +262,8 @@ def main() -> None:
     sweep_lines = report("sweep wall time", sweeps, "paper_tilt sweep, 2 workers, empty cache")
     bare = processes["bare import casadi, numpy"]
     sweep_lines += [f"  {name:<52} {value / bare:9.1f}x the bare import, non-solver share "
-                    f"{100 * shares[name]:.0f} %" for name, value in sweeps.items()]
+                    f"{100 * shares[name]:.0f} %, CPU {cpu[name]:.1f} s"
+                    for name, value in sweeps.items()]
     lines += sweep_lines
     print("\n".join(lines))
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
@@ -251,7 +271,8 @@ def main() -> None:
         "machine": {**before, "load_average_after": list(after)},
         "repeats": args.repeats, "sweep_repeats": args.sweep_repeats, "unit": "s (medians)",
         "process": processes, "preparation": preparation, "sweep": sweeps,
-        "sweep_non_solver_share": shares}, indent=1) + "\n")
+        "sweep_non_solver_share": shares,
+        "sweep_cpu_time": cpu}, indent=1) + "\n")
 
 
 if __name__ == "__main__":
