@@ -18,8 +18,9 @@ heel reaches the inclined plane. Two joint motions:
   foot's attitude error instead (docs/full_jump.md).
 
 Integration: classical Runge–Kutta 4 on (Q_b, Q̇_b) with step ``step`` (default 0.5 ms; the
-results agree to 7 digits with 0.05 ms); the touchdown instant is refined by bisection on the
-step that crosses the plane.
+results agree to 7 digits with 0.05 ms), 64 steps per call of one CasADi function (a ``mapaccum``
+of the step, with the lowest point of the foot after each); the touchdown instant is refined by
+bisection on the step that crosses the plane.
 """
 
 from __future__ import annotations
@@ -76,8 +77,19 @@ class FreeFlight:
     touchdown: Touchdown
 
 
+#: RK4 steps per call of the stepping function while searching for touchdown.
+_CHUNK = 64
+#: Bisections that refine the touchdown instant on the step that crosses the plane.
+_BISECTIONS = 60
+
+
 class _BaseDynamics:
-    """Base accelerations of the floating chain under prescribed joint motion, built once."""
+    """The flight under prescribed joint motion, as CasADi functions built once per model.
+
+    The integrator state is s = (Q_b, Q̇_b, t) (7,): the base's pose and rate, and the time since
+    take-off [s]. The joint motion (:meth:`joints`) is the take-off angles ``q0`` (3,) plus an
+    ankle turn ``correction`` [rad] along a minimum-jerk quintic over ``duration`` [s], held
+    after it (``correction`` = 0: locked joints)."""
 
     def __init__(self, model: LegModel):
         floating = model.floating
@@ -88,25 +100,55 @@ class _BaseDynamics:
         self.accelerate = ca.Function("base_accel", [Q, dQ, qdd], [base_accel])
         self.lock = ca.Function("lock", [Q, dQ], [ca.solve(H[:3, :3], ca.mtimes(H[:3, 3:], dQ[3:]))
                                                   + dQ[:3]])
+        t, q0 = ca.SX.sym("t"), ca.SX.sym("q0", 3)
+        correction, duration = ca.SX.sym("correction"), ca.SX.sym("duration")
+        s = ca.fmin(ca.fmax(t / duration, 0.0), 1.0)
+        turn = ca.vertcat(1, 0, 0)
+        self.joints = ca.Function(
+            "joints", [t, q0, correction, duration],
+            [q0 + turn * (correction * (10 * s**3 - 15 * s**4 + 6 * s**5)),
+             turn * (correction * 30 * s**2 * (1 - s) ** 2 / duration),
+             turn * (correction * 60 * s * (1 - s) * (1 - 2 * s) / duration**2)],
+            ["t", "q0", "correction", "duration"], ["q", "qd", "qdd"])
+        # the step calls the functions above (MX: building it inlines nothing)
+        state, h, phi = ca.MX.sym("state", 7), ca.MX.sym("h"), ca.MX.sym("phi")
+        motion = [ca.MX.sym("q0", 3), ca.MX.sym("correction"), ca.MX.sym("duration")]
+
+        def full(t, y):
+            joints, rates, accel = self.joints(t, *motion)
+            return ca.vertcat(y[:3], joints), ca.vertcat(y[3:], rates), accel
+
+        def derivative(t, y):
+            Q, dQ, accel = full(t, y)
+            return ca.vertcat(y[3:], self.accelerate(Q, dQ, accel))
+
+        y, t0 = state[:6], state[6]
+        k1 = derivative(t0, y)
+        k2 = derivative(t0 + h / 2, y + h / 2 * k1)
+        k3 = derivative(t0 + h / 2, y + h / 2 * k2)
+        k4 = derivative(t0 + h, y + h * k3)
+        stepped = ca.vertcat(y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), t0 + h)
+        #: one classical RK4 step of ``h`` [s] from ``state``
+        self.step = ca.Function("rk4_step", [state, h, *motion], [stepped])
+        after = ca.MX.sym("after", 7)
+        Q_after = full(after[6], after[:6])[0]
+        #: the lower of toe and heel above the plane tilted by ``phi``, at ``state`` [m]
+        self.lowest = ca.Function("lowest", [after, *motion, phi],
+                                  [ca.mmin(floating.plane_heights(Q_after, phi))])
+        #: ``_CHUNK`` steps from ``state``: every state after a step (7, _CHUNK), and the
+        #: lowest point after each (1, _CHUNK)
+        steps = self.step.mapaccum(_CHUNK)
+        chunk_states = steps(state, h, *motion)
+        heights = self.lowest.map(_CHUNK)(chunk_states, *motion, phi)
+        self.chunk = ca.Function("rk4_chunk", [state, h, *motion, phi], [chunk_states, heights])
+        #: the lowest point after one step of ``h`` from ``state`` (the touchdown's bisection)
+        self.probe = ca.Function("probe", [state, h, *motion, phi],
+                                 [self.lowest(self.step(state, h, *motion), *motion, phi)])
 
 
 @functools.lru_cache(maxsize=8)
 def _dynamics(model: LegModel) -> _BaseDynamics:
     return _BaseDynamics(model)
-
-
-def _joint_motion(mode: str, q0: np.ndarray, correction: float, duration: float):
-    """The prescribed joints: q(t), q̇(t), q̈(t) (the ankle's correction as a minimum-jerk quintic)."""
-    def motion(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        q, qd, qdd = q0.copy(), np.zeros(3), np.zeros(3)
-        if mode != "locked" and duration > 0:
-            s = min(max(t / duration, 0.0), 1.0)
-            inside = 0.0 < t < duration
-            q[0] += correction * (10 * s**3 - 15 * s**4 + 6 * s**5)
-            qd[0] = correction * 30 * s**2 * (1 - s) ** 2 / duration if inside else 0.0
-            qdd[0] = correction * 60 * s * (1 - s) * (1 - 2 * s) / duration**2 if inside else 0.0
-        return q, qd, qdd
-    return motion
 
 
 def fly(model: LegModel, phi: float, q: np.ndarray, qd: np.ndarray, mode: str = "locked",
@@ -117,62 +159,54 @@ def fly(model: LegModel, phi: float, q: np.ndarray, qd: np.ndarray, mode: str = 
     if mode not in FLIGHT_MODES:
         raise ValueError(f"unknown flight mode {mode!r}; valid modes are {list(FLIGHT_MODES)}")
     dynamics = _dynamics(model)
-    floating = model.floating
     q = np.asarray(q, dtype=float)
     base = np.array([0.0, 0.0, sole_angle(phi)])
     taken_off = np.concatenate([base, q])
     base_rate = np.asarray(dynamics.lock(taken_off, np.concatenate([np.zeros(3), qd]))).ravel()
-    correction = 0.0
+    correction, duration = 0.0, 0.0
     if mode != "locked" and landing is not None:
         correction = landing.ankle_correction if mode == "eq39" else -landing.ankle_correction
-    duration = landing.flight_time if landing is not None else 0.0
-    motion = _joint_motion(mode, q, correction, duration)
-
-    def full(t, y):
-        joints, rates, accel = motion(t)
-        return np.concatenate([y[:3], joints]), np.concatenate([y[3:], rates]), accel
-
-    def derivative(t, y):
-        Q, dQ, accel = full(t, y)
-        return np.concatenate([y[3:], np.asarray(dynamics.accelerate(Q, dQ, accel)).ravel()])
-
-    def rk4(t, y, h):
-        k1 = derivative(t, y)
-        k2 = derivative(t + h / 2, y + h / 2 * k1)
-        k3 = derivative(t + h / 2, y + h / 2 * k2)
-        k4 = derivative(t + h, y + h * k3)
-        return y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-
-    def lowest(t, y):
-        return float(np.min(np.asarray(floating.plane_heights(full(t, y)[0], phi))))
-
-    y = np.concatenate([base, base_rate])
-    times, states = [0.0], [y]
-    t = 0.0
-    while t < max_time:
-        following = rk4(t, y, step)
-        if t > 10 * step and lowest(t + step, following) <= 0.0:
-            low, high = 0.0, step          # refine the crossing on this step
-            for _ in range(60):
-                mid = (low + high) / 2
-                if lowest(t + mid, rk4(t, y, mid)) > 0.0:
-                    low = mid
-                else:
-                    high = mid
-            t, y = t + high, rk4(t, y, high)
-            times.append(t)
-            states.append(y)
+        duration = landing.flight_time
+    if duration <= 0:                  # no estimate: the joints stay locked
+        correction, duration = 0.0, 1.0
+    motion = (q, correction, duration)
+    states = [np.concatenate([base, base_rate, [0.0]])[:, None]]
+    while True:
+        start = states[-1][:, -1]
+        stepped, heights = (np.asarray(a) for a in dynamics.chunk(start, step, *motion, phi))
+        before = np.concatenate([[start[6]], stepped[6, :-1]])      # each step's start time
+        beyond = np.flatnonzero(before >= max_time)
+        landed = np.flatnonzero((before > 10 * step) & (heights.ravel() <= 0.0))
+        if landed.size and (not beyond.size or landed[0] < beyond[0]):
+            k = int(landed[0])
+            states.append(stepped[:, :k])
+            states.append(_touchdown_state(dynamics, stepped[:, k - 1] if k else start, step,
+                                           motion, phi)[:, None])
             break
-        t, y = t + step, following
-        times.append(t)
-        states.append(y)
-    else:
-        raise ValueError(f"the foot does not return to the plane within {max_time} s")
-    t_arr = np.array(times)
-    Q = np.array([full(ti, yi)[0] for ti, yi in zip(times, states, strict=True)])
-    dQ = np.array([full(ti, yi)[1] for ti, yi in zip(times, states, strict=True)])
+        if beyond.size:
+            raise ValueError(f"the foot does not return to the plane within {max_time} s")
+        states.append(stepped)
+    flown = np.concatenate(states, axis=1)
+    t_arr = flown[6]
+    joints, rates, _ = (np.asarray(a).T for a in dynamics.joints.map(len(t_arr))(t_arr, *motion))
+    Q = np.column_stack([flown[:3].T, joints])
+    dQ = np.column_stack([flown[3:6].T, rates])
     return FreeFlight(mode=mode, t=t_arr, Q=Q, dQ=dQ,
                       touchdown=_touchdown(model, phi, t_arr, Q, dQ))
+
+
+def _touchdown_state(dynamics: _BaseDynamics, state: np.ndarray, step: float, motion: tuple,
+                     phi: float) -> np.ndarray:
+    """The state where the foot meets the plane within the step of ``step`` from ``state`` (7,),
+    by bisection on the step's length."""
+    low, high = 0.0, step
+    for _ in range(_BISECTIONS):
+        mid = (low + high) / 2
+        if float(dynamics.probe(state, mid, *motion, phi)) > 0.0:
+            low = mid
+        else:
+            high = mid
+    return np.asarray(dynamics.step(state, high, *motion)).ravel()
 
 
 def _touchdown(model: LegModel, phi: float, t: np.ndarray, Q: np.ndarray,

@@ -65,3 +65,55 @@ def test_true_flight_against_the_paper_estimate(case):
     assert abs(levelled.ankle_y - paper.ankle_y) < 5e-4
     assert 0.009 < paper.flight_time - locked.time < 0.011
     assert 0.0017 < locked.ankle_y - paper.ankle_y < 0.0020
+
+
+def test_the_vectorized_flight_equals_a_stepwise_rk4():
+    """``fly`` steps 64 RK4 steps per CasADi call; a plain loop of single RK4 steps, with the
+    base's accelerations solved in numpy and the ankle's quintic written out, flies the same
+    eq. 39 flight (case 1, φ = +π/18) and lands at the same instant, to 1e-12."""
+    result = plan_heuristic(case_problem(1, "exact"))
+    model = leg_model(result.problem.robot)
+    floating, phi, paper = model.floating, result.problem.tilt, result.landing
+    q0, beta, duration = result.trajectory.q[-1], paper.ankle_correction, paper.flight_time
+
+    def joints(t):
+        s = min(max(t / duration, 0.0), 1.0)
+        turn = np.array([1.0, 0.0, 0.0])
+        return (q0 + turn * beta * (10 * s**3 - 15 * s**4 + 6 * s**5),
+                turn * beta * 30 * s**2 * (1 - s) ** 2 / duration,
+                turn * beta * 60 * s * (1 - s) * (1 - 2 * s) / duration**2)
+
+    def derivative(t, y):
+        q, qd, qdd = joints(t)
+        Q, dQ = np.concatenate([y[:3], q]), np.concatenate([y[3:], qd])
+        H = np.asarray(floating.mass_matrix(Q))
+        bias = np.asarray(floating.inverse_dynamics(Q, dQ, np.concatenate([np.zeros(3), qdd])))
+        return np.concatenate([y[3:], -np.linalg.solve(H[:3, :3], bias[:3].ravel())])
+
+    def rk4(t, y, h):
+        k1 = derivative(t, y)
+        k2 = derivative(t + h / 2, y + h / 2 * k1)
+        k3 = derivative(t + h / 2, y + h / 2 * k2)
+        return y + h / 6 * (k1 + 2 * k2 + 2 * k3 + derivative(t + h, y + h * k3))
+
+    def lowest(t, y):
+        return float(np.min(floating.plane_heights(np.concatenate([y[:3], joints(t)[0]]), phi)))
+
+    flown = fly(model, phi, result.trajectory.q[-1], result.trajectory.qd[-1], "eq39", paper)
+    step = 5e-4
+    y, t, k = np.concatenate([flown.Q[0, :3], flown.dQ[0, :3]]), 0.0, 0
+    while True:
+        following = rk4(t, y, step)
+        if t > 10 * step and lowest(t + step, following) <= 0.0:
+            break
+        t, y, k = t + step, following, k + 1
+        assert np.abs(y - np.concatenate([flown.Q[k, :3], flown.dQ[k, :3]])).max() < 1e-12
+    low, high = 0.0, step
+    for _ in range(60):
+        low, high = ((low + high) / 2, high) if lowest(t + (low + high) / 2,
+                                                       rk4(t, y, (low + high) / 2)) > 0 \
+            else (low, (low + high) / 2)
+    assert len(flown.t) == k + 2 and abs(flown.t[-1] - (t + high)) < 1e-12
+    assert np.abs(rk4(t, y, high) - np.concatenate([flown.Q[-1, :3], flown.dQ[-1, :3]])).max() \
+        < 1e-12
+    assert np.abs(flown.Q[:, 3:] - np.array([joints(s)[0] for s in flown.t])).max() < 1e-12
