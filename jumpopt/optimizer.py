@@ -37,8 +37,8 @@ from .ocp.stages import StageInterpolant, takeoff_height
 from .ocp.transcription import (
     Structure,
     Transcription,
+    initial_meshes,
     parameter_vector,
-    stage_knots,
     variable_bounds,
 )
 from .problem import JumpProblem
@@ -96,7 +96,7 @@ class CollocationPlanner:
 
     # -- building ------------------------------------------------------------------------------
     def nlp(self, problem: JumpProblem, meshes: tuple[Mesh, ...] | None = None) -> Transcription:
-        """The built transcription of ``problem``'s structure on ``meshes`` (default uniform)."""
+        """The built transcription of ``problem``'s structure on ``meshes`` (default: its initial meshes)."""
         structure = Structure.of(problem, meshes)
         if structure not in self._nlps:
             self._nlps[structure] = Transcription(leg_model(problem.robot), structure)
@@ -170,11 +170,11 @@ class CollocationPlanner:
                             refined_ok=not note)
 
     def _initial_meshes(self, problem: JumpProblem, warm_start: PlanResult | None):
-        """The meshes to start on (a compatible warm start's, else uniform) and the guess:
-        ``None`` (the heuristic), the warm start's solution (a dict) or its stage motions."""
-        uniform = tuple(Mesh.uniform(k) for k in stage_knots(problem))
+        """The meshes to start on (a compatible warm start's, else the initial meshes) and the
+        guess: ``None`` (the heuristic), the warm start's solution (a dict) or its stage motions."""
+        initial = initial_meshes(problem)
         if warm_start is None or not warm_start.success or warm_start.method != "collocation":
-            return uniform, None
+            return initial, None
         solution = warm_start.solution or {}
         meshes = solution.get("meshes")
         if meshes and tuple(warm_start.problem.phases) == tuple(problem.phases):
@@ -184,7 +184,7 @@ class CollocationPlanner:
         stages = warm_start.details.get("stages", {})
         motions = {name: StageMotion.of(StageInterpolant.from_data(data))
                    for name, data in stages.items() if name in problem.phases}
-        return uniform, (motions or None)
+        return initial, (motions or None)
 
     def _attempt(self, problem, meshes, start, crouch, plan, source) -> Attempt:
         nlp = self.nlp(problem, meshes)

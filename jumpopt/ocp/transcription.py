@@ -27,7 +27,7 @@ from ..problem import OBJECTIVE_TERMS, JumpProblem
 from ..robot import LegModel
 from .costs import COST_TERMS, smoothness
 from .junctions import junctions_of
-from .mesh import Mesh
+from .mesh import Mesh, initial_mesh
 from .scheme import Scheme
 from .stages import FlightStage, Stage, StageInterpolant, StageSymbols, StanceStage
 
@@ -55,10 +55,11 @@ class Structure:
 
     @classmethod
     def of(cls, problem: JumpProblem, meshes: tuple[Mesh, ...] | None = None) -> Structure:
-        """The structure of ``problem``, on uniform meshes of its knot counts unless given."""
+        """The structure of ``problem``, on its initial meshes (:func:`initial_meshes`) unless
+        given."""
         settings = problem.collocation
         if meshes is None:
-            meshes = tuple(Mesh.uniform(knots) for knots in stage_knots(problem))
+            meshes = initial_meshes(problem)
         return cls(
             robot=problem.robot.dynamics_fingerprint(), phases=tuple(problem.phases),
             meshes=tuple(mesh.fractions for mesh in meshes), scheme=settings.scheme,
@@ -76,6 +77,12 @@ def stage_knots(problem: JumpProblem) -> tuple[int, ...]:
     counts = {"pushoff": problem.collocation.knots, "flight": problem.flight.knots,
               "landing": problem.landing.knots}
     return tuple(counts[name] for name in problem.phases)
+
+
+def initial_meshes(problem: JumpProblem) -> tuple[Mesh, ...]:
+    """The mesh each phase of ``problem`` starts on (:func:`jumpopt.ocp.mesh.initial_mesh`)."""
+    return tuple(initial_mesh(name, knots)
+                 for name, knots in zip(problem.phases, stage_knots(problem), strict=True))
 
 
 def parameter_layout(terms: tuple[str, ...], scenarios: int = 0) -> Layout:
