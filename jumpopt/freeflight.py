@@ -68,12 +68,14 @@ class Touchdown:
 
 @dataclass(frozen=True)
 class FreeFlight:
-    """A sampled free flight: ``t`` (n,), ``Q``, ``dQ`` (n, 6), and its :class:`Touchdown`."""
+    """A sampled free flight: ``t`` (n,), ``Q``, ``dQ``, ``ddQ`` (n, 6), and its
+    :class:`Touchdown`."""
 
     mode: str
     t: np.ndarray
     Q: np.ndarray
     dQ: np.ndarray
+    ddQ: np.ndarray
     touchdown: Touchdown
 
 
@@ -83,13 +85,35 @@ _CHUNK = 64
 _BISECTIONS = 60
 
 
+@functools.cache
+def _quintic() -> ca.Function:
+    """``joints(t, q0, change, v0, a0, duration)`` → (q, q̇, q̈) (3 each): the quintic from
+    (q0, v0, a0) at t = 0 to rest at q0 + change at t = ``duration`` [s], held after it."""
+    t, duration = ca.SX.sym("t"), ca.SX.sym("duration")
+    q0, change, v0, a0 = (ca.SX.sym(name, 3) for name in ("q0", "change", "v0", "a0"))
+    s = ca.fmin(ca.fmax(t / duration, 0.0), 1.0)
+    # the quintic's Hermite basis: to the change, from the rate, from the acceleration
+    return ca.Function(
+        "joints", [t, q0, change, v0, a0, duration],
+        [q0 + change * (10 * s**3 - 15 * s**4 + 6 * s**5)
+         + v0 * duration * (s - 6 * s**3 + 8 * s**4 - 3 * s**5)
+         + a0 * duration**2 * (s**2 / 2 - 1.5 * s**3 + 1.5 * s**4 - s**5 / 2),
+         change * 30 * s**2 * (1 - s) ** 2 / duration
+         + v0 * (1 - 18 * s**2 + 32 * s**3 - 15 * s**4)
+         + a0 * duration * (s - 4.5 * s**2 + 6 * s**3 - 2.5 * s**4),
+         change * 60 * s * (1 - s) * (1 - 2 * s) / duration**2
+         + v0 * (-36 * s + 96 * s**2 - 60 * s**3) / duration
+         + a0 * (1 - 9 * s + 18 * s**2 - 10 * s**3)],
+        ["t", "q0", "change", "v0", "a0", "duration"], ["q", "qd", "qdd"])
+
+
 class _BaseDynamics:
     """The flight under prescribed joint motion, as CasADi functions built once per model.
 
     The integrator state is s = (Q_b, Q̇_b, t) (7,): the base's pose and rate, and the time since
-    take-off [s]. The joint motion (:meth:`joints`) is the take-off angles ``q0`` (3,) plus an
-    ankle turn ``correction`` [rad] along a minimum-jerk quintic over ``duration`` [s], held
-    after it (``correction`` = 0: locked joints)."""
+    take-off [s]. The joint motion (:attr:`joints`, :class:`JointMotion`) is a quintic from the
+    angles ``q0`` (3,), rates ``v0`` and accelerations ``a0`` at take-off to rest at ``q0`` +
+    ``change`` after ``duration`` [s], held after it."""
 
     def __init__(self, model: LegModel):
         floating = model.floating
@@ -100,19 +124,11 @@ class _BaseDynamics:
         self.accelerate = ca.Function("base_accel", [Q, dQ, qdd], [base_accel])
         self.lock = ca.Function("lock", [Q, dQ], [ca.solve(H[:3, :3], ca.mtimes(H[:3, 3:], dQ[3:]))
                                                   + dQ[:3]])
-        t, q0 = ca.SX.sym("t"), ca.SX.sym("q0", 3)
-        correction, duration = ca.SX.sym("correction"), ca.SX.sym("duration")
-        s = ca.fmin(ca.fmax(t / duration, 0.0), 1.0)
-        turn = ca.vertcat(1, 0, 0)
-        self.joints = ca.Function(
-            "joints", [t, q0, correction, duration],
-            [q0 + turn * (correction * (10 * s**3 - 15 * s**4 + 6 * s**5)),
-             turn * (correction * 30 * s**2 * (1 - s) ** 2 / duration),
-             turn * (correction * 60 * s * (1 - s) * (1 - 2 * s) / duration**2)],
-            ["t", "q0", "correction", "duration"], ["q", "qd", "qdd"])
+        self.joints = _quintic()
         # the step calls the functions above (MX: building it inlines nothing)
         state, h, phi = ca.MX.sym("state", 7), ca.MX.sym("h"), ca.MX.sym("phi")
-        motion = [ca.MX.sym("q0", 3), ca.MX.sym("correction"), ca.MX.sym("duration")]
+        motion = [ca.MX.sym(name, 3) for name in ("q0", "change", "v0", "a0")] \
+            + [ca.MX.sym("duration")]
 
         def full(t, y):
             joints, rates, accel = self.joints(t, *motion)
@@ -151,6 +167,33 @@ def _dynamics(model: LegModel) -> _BaseDynamics:
     return _BaseDynamics(model)
 
 
+@dataclass(frozen=True)
+class JointMotion:
+    """Prescribed joints in flight: from the angles ``start`` [rad], rates ``rate`` [rad/s] and
+    accelerations ``acceleration`` [rad/s²] at take-off (each (3,)) along a quintic to rest at
+    ``start`` + ``change`` after ``duration`` [s], held after it."""
+
+    start: np.ndarray
+    change: np.ndarray
+    rate: np.ndarray
+    acceleration: np.ndarray
+    duration: float
+
+    @classmethod
+    def locked(cls, q: np.ndarray) -> JointMotion:
+        zero = np.zeros(3)
+        return cls(np.asarray(q, dtype=float), zero, zero, zero, 1.0)
+
+    def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Angles, rates and accelerations at the times ``t`` (n,) [s], each (n, 3)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        return tuple(np.asarray(a).T for a in _quintic().map(len(t))(t, *self.arguments()))
+
+    def arguments(self) -> tuple:
+        """The joint motion's arguments of the flight's CasADi functions."""
+        return (self.start, self.change, self.rate, self.acceleration, self.duration)
+
+
 def fly(model: LegModel, phi: float, q: np.ndarray, qd: np.ndarray, mode: str = "locked",
         landing: Landing | None = None, step: float = 5e-4, max_time: float = 2.0) -> FreeFlight:
     """Fly the take-off state (joint angles ``q``, rates ``qd``; foot flat at the origin, at rest)
@@ -158,22 +201,30 @@ def fly(model: LegModel, phi: float, q: np.ndarray, qd: np.ndarray, mode: str = 
     the estimated flight time)."""
     if mode not in FLIGHT_MODES:
         raise ValueError(f"unknown flight mode {mode!r}; valid modes are {list(FLIGHT_MODES)}")
-    dynamics = _dynamics(model)
     q = np.asarray(q, dtype=float)
     base = np.array([0.0, 0.0, sole_angle(phi)])
-    taken_off = np.concatenate([base, q])
-    base_rate = np.asarray(dynamics.lock(taken_off, np.concatenate([np.zeros(3), qd]))).ravel()
-    correction, duration = 0.0, 0.0
-    if mode != "locked" and landing is not None:
+    base_rate = np.asarray(_dynamics(model).lock(np.concatenate([base, q]),
+                                                 np.concatenate([np.zeros(3), qd]))).ravel()
+    motion = JointMotion.locked(q)
+    if mode != "locked" and landing is not None and landing.flight_time > 0:
         correction = landing.ankle_correction if mode == "eq39" else -landing.ankle_correction
-        duration = landing.flight_time
-    if duration <= 0:                  # no estimate: the joints stay locked
-        correction, duration = 0.0, 1.0
-    motion = (q, correction, duration)
+        motion = JointMotion(q, np.array([correction, 0.0, 0.0]), np.zeros(3), np.zeros(3),
+                             landing.flight_time)
+    return fly_joints(model, phi, motion, base_rate, mode, step, max_time)
+
+
+def fly_joints(model: LegModel, phi: float, motion: JointMotion, base_rate: np.ndarray,
+               mode: str = "prescribed", step: float = 5e-4, max_time: float = 2.0) -> FreeFlight:
+    """Fly the chain with its joints following ``motion``, from the foot flat at the origin with
+    the base's rate ``base_rate`` (ẋ0, ẏ0, θ̇1) (3,), until the foot meets the plane (after the
+    first ten steps); ``mode`` names the flight in the result."""
+    dynamics = _dynamics(model)
+    arguments = motion.arguments()
+    base = np.array([0.0, 0.0, sole_angle(phi)])
     states = [np.concatenate([base, base_rate, [0.0]])[:, None]]
     while True:
         start = states[-1][:, -1]
-        stepped, heights = (np.asarray(a) for a in dynamics.chunk(start, step, *motion, phi))
+        stepped, heights = (np.asarray(a) for a in dynamics.chunk(start, step, *arguments, phi))
         before = np.concatenate([[start[6]], stepped[6, :-1]])      # each step's start time
         beyond = np.flatnonzero(before >= max_time)
         landed = np.flatnonzero((before > 10 * step) & (heights.ravel() <= 0.0))
@@ -181,32 +232,33 @@ def fly(model: LegModel, phi: float, q: np.ndarray, qd: np.ndarray, mode: str = 
             k = int(landed[0])
             states.append(stepped[:, :k])
             states.append(_touchdown_state(dynamics, stepped[:, k - 1] if k else start, step,
-                                           motion, phi)[:, None])
+                                           arguments, phi)[:, None])
             break
         if beyond.size:
             raise ValueError(f"the foot does not return to the plane within {max_time} s")
         states.append(stepped)
     flown = np.concatenate(states, axis=1)
     t_arr = flown[6]
-    joints, rates, _ = (np.asarray(a).T for a in dynamics.joints.map(len(t_arr))(t_arr, *motion))
+    joints, rates, accelerations = motion(t_arr)
     Q = np.column_stack([flown[:3].T, joints])
     dQ = np.column_stack([flown[3:6].T, rates])
-    return FreeFlight(mode=mode, t=t_arr, Q=Q, dQ=dQ,
+    base = np.asarray(dynamics.accelerate.map(len(t_arr))(Q.T, dQ.T, accelerations.T)).T
+    return FreeFlight(mode=mode, t=t_arr, Q=Q, dQ=dQ, ddQ=np.column_stack([base, accelerations]),
                       touchdown=_touchdown(model, phi, t_arr, Q, dQ))
 
 
-def _touchdown_state(dynamics: _BaseDynamics, state: np.ndarray, step: float, motion: tuple,
+def _touchdown_state(dynamics: _BaseDynamics, state: np.ndarray, step: float, arguments: tuple,
                      phi: float) -> np.ndarray:
     """The state where the foot meets the plane within the step of ``step`` from ``state`` (7,),
     by bisection on the step's length."""
     low, high = 0.0, step
     for _ in range(_BISECTIONS):
         mid = (low + high) / 2
-        if float(dynamics.probe(state, mid, *motion, phi)) > 0.0:
+        if float(dynamics.probe(state, mid, *arguments, phi)) > 0.0:
             low = mid
         else:
             high = mid
-    return np.asarray(dynamics.step(state, high, *motion)).ravel()
+    return np.asarray(dynamics.step(state, high, *arguments)).ravel()
 
 
 def _touchdown(model: LegModel, phi: float, t: np.ndarray, Q: np.ndarray,

@@ -84,7 +84,8 @@ FIELD_DOCS: dict[str, dict[str, tuple[str, str]]] = {
         "collocation.tilt_scenarios.count": ("", "how many tilts, 2 to 9"),
         "phases": ("", "[pushoff], [pushoff, flight] or [pushoff, flight, landing]"),
         "flight": ("", "the optimizer's flight phase"),
-        "flight.knots": ("", "collocation knots of the flight"),
+        "flight.knots": ("", "collocation knots of the flight (its first and last intervals a "
+                             "quarter of the others: docs/full_jump.md)"),
         "flight.duration": ("", "bounds of the free flight time"),
         "flight.duration.min": ("s", "shortest flight"),
         "flight.duration.max": ("s", "longest flight"),

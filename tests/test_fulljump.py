@@ -180,3 +180,45 @@ def test_the_whole_jump_is_judged_on_its_interpolants(whole_jump):
     assert "flight on 2001 instants of its interpolant" in checked
     assert "landing on 2001 instants of its interpolant" in checked
     assert plan_verdict(whole_jump).ok
+
+
+def test_the_committed_whole_jump_needs_no_refinement_round(whole_jump):
+    """problems/full_jump/tilt_{plus,minus}10deg.yaml (the same problems): on the flight's graded
+    initial mesh every check holds between the knots, so refinement measures once and re-solves
+    nothing, and the whole jump takes tens of iterations (measured 17 and 22)."""
+    refinement = whole_jump.details["refinement"]
+    assert len(refinement["rounds"]) == 1 and refinement["rounds"][0]["ok"]
+    assert refinement["knots"] == {"pushoff": 50, "flight": 30, "landing": 40}
+    steps = np.diff(whole_jump.details["stages"]["flight"]["t"])
+    assert steps[0] == pytest.approx(steps[5] / 4) and steps[-1] == pytest.approx(steps[5] / 4)
+    assert refinement["iterations"] <= 30
+
+
+@pytest.mark.parametrize("knots, widths", [
+    (4, [1, 1, 1]), (6, [0.5, 0.5, 1, 0.5, 0.5]),
+    (10, [0.25, 0.25, 0.5, 1, 1, 1, 0.5, 0.25, 0.25])])
+def test_the_flight_mesh_is_graded_at_lift_off_and_touchdown(knots, widths):
+    from jumpopt.ocp.mesh import initial_mesh
+
+    mesh = initial_mesh("flight", knots)
+    assert mesh.knots == knots
+    np.testing.assert_allclose(mesh.steps / mesh.steps.max(), widths, rtol=1e-12)
+    assert initial_mesh("landing", knots).steps == pytest.approx(np.full(knots - 1, 1 / (knots - 1)))
+
+
+def test_the_whole_jump_guess_meets_lift_off_and_impact(planner):
+    """The guess flies the take-off with the joints moving on (the foot leaves at rest) and lands
+    with the rates the impact leaves: the lift-off and impact junctions hold at the guess."""
+    from jumpopt.heuristic import HeuristicPlan
+    from jumpopt.ocp.junctions import crouch_posture
+    from jumpopt.ocp.transcription import parameter_vector
+
+    problem = jump(3, WHOLE, **{"collocation.knots": 12, "flight.knots": 10,
+                                "landing.knots": 8})
+    nlp = planner.nlp(problem)
+    guess = planner._guess(problem, nlp, HeuristicPlan.build(problem),
+                           crouch_posture(problem, leg_model(problem.robot)), None)
+    violations = nlp.violations(guess, parameter_vector(nlp, problem))
+    for group in ("pushoff.junction_qd", "pushoff.junction_qdd", "pushoff.junction_tau",
+                  "flight.junction_qd", "flight.junction_tau"):
+        assert violations[nlp.constraints.blocks[group].indices].max() < 1e-6, group

@@ -3,8 +3,9 @@
 A *stage motion* is a callable ``motion(t) -> (q, q̇, q̈, τ)`` of stage-local time t (n,) [s],
 each array (n, rows), with its ``duration`` [s]. Guesses come from
 
-* the paper's heuristic plan (push-off), its take-off state flown freely with the joints locked
-  (or the ankle levelled as eq. 39 intends) and a smooth move into the crouch (landing);
+* the paper's heuristic plan or the optimized push-off (push-off); its take-off state flown
+  freely, the joints moving on from take-off to rest in the take-off posture (flight); from the
+  rates the impact leaves, a smooth move into the crouch (landing);
 * an earlier solution's interpolants (a warm start on another mesh, or the previous round of mesh
   refinement): the same motion resampled.
 """
@@ -17,10 +18,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..flight import paper_landing_estimate
-from ..freeflight import fly
+from ..freeflight import JointMotion, fly_joints
 from ..heuristic import HeuristicPlan
 from ..robot import LegModel
-from .stages import StageInterpolant
+from .stages import StageInterpolant, impact
 
 #: Initial guess of the landing's duration [s].
 LANDING_GUESS_DURATION = 0.3
@@ -51,38 +52,51 @@ def heuristic_pushoff(plan: HeuristicPlan) -> StageMotion:
     return StageMotion(motion, plan.takeoff_time)
 
 
-def free_flight(model: LegModel, phi: float, q_to: np.ndarray, qd_to: np.ndarray) -> StageMotion:
-    """The take-off state (``q_to``, ``qd_to``) flown freely: joints locked, or the ankle levelled
-    as eq. 39 intends when the take-off has angular momentum."""
+def free_flight(model: LegModel, phi: float, takeoff: tuple) -> StageMotion:
+    """The take-off state ``takeoff`` = (q, q̇, q̈) (3 each) flown freely: the foot leaves the
+    plane at rest, and the joints continue from their take-off angles, rates and accelerations
+    along a quintic back to rest in the take-off posture over the paper's estimated flight time
+    (with the ankle levelled as eq. 39 intends when the take-off has angular momentum). So the
+    guess meets the lift-off junction (continuous joint motion, the foot at rest) and lands near
+    the take-off height."""
+    q_to, qd_to, qdd_to = (np.asarray(a, dtype=float) for a in takeoff)
     com_velocity = np.asarray(model.com_velocity(q_to, qd_to, phi)).ravel()
     estimate = paper_landing_estimate(model, phi, q_to, qd_to, com_velocity)
-    mode = "eq39" if abs(estimate.rotation) > 1e-6 else "locked"
-    flown = fly(model, phi, q_to, qd_to, mode, estimate)
+    correction = estimate.ankle_correction if abs(estimate.rotation) > 1e-6 else 0.0
+    joints = JointMotion(q_to, np.array([correction, 0.0, 0.0]), qd_to, qdd_to,
+                         estimate.flight_time)
+    flown = fly_joints(model, phi, joints, np.zeros(3))
     inverse = model.floating.inverse_dynamics
 
     def motion(t):
         t = np.asarray(t, dtype=float)
-        Q = np.column_stack([np.interp(t, flown.t, flown.Q[:, j]) for j in range(6)])
-        dQ = np.column_stack([np.interp(t, flown.t, flown.dQ[:, j]) for j in range(6)])
-        ddQ = np.column_stack([np.interp(t, flown.t, np.gradient(flown.dQ[:, j], flown.t))
-                               for j in range(6)])
+        q, qd, qdd = joints(t)
+        base = [np.interp(t, flown.t, flown.Q[:, j]) for j in range(3)]
+        rates = [np.interp(t, flown.t, flown.dQ[:, j]) for j in range(3)]
+        accelerations = [np.interp(t, flown.t, flown.ddQ[:, j]) for j in range(3)]
+        Q = np.column_stack([*base, q])
+        dQ = np.column_stack([*rates, qd])
+        ddQ = np.column_stack([*accelerations, qdd])
         tau = np.asarray(inverse.map(len(t))(Q.T, dQ.T, ddQ.T))[3:, :].T
         return Q, dQ, ddQ, tau
 
     return StageMotion(motion, float(flown.t[-1]))
 
 
-def into_crouch(model: LegModel, phi: float, start: np.ndarray, crouch: np.ndarray,
+def into_crouch(model: LegModel, phi: float, flight: StageMotion, crouch: np.ndarray,
                 duration: float = LANDING_GUESS_DURATION) -> StageMotion:
-    """A quintic move at rest-to-rest from ``start`` into ``crouch`` (joint angles)."""
-    change = (np.asarray(crouch) - np.asarray(start))[None, :]
+    """From the flight's touchdown into ``crouch`` (joint angles): the joints start at the rates
+    the plastic impact leaves (:func:`jumpopt.ocp.stages.impact`) and the accelerations the
+    flight's last torques give on the landed foot, and come to rest along a quintic."""
+    Q, dQ, _, tau = flight.end()
+    rates = np.asarray(impact(model, Q, dQ, phi)[0]).ravel()
+    q = Q[3:]
+    accelerations = np.asarray(model.forward_dynamics(q, rates, tau, phi)).ravel()
+    joints = JointMotion(q, np.asarray(crouch) - q, rates, accelerations, duration)
 
     def motion(t):
-        s = (np.asarray(t, dtype=float) / duration)[:, None]
-        q = start[None, :] + change * (10 * s**3 - 15 * s**4 + 6 * s**5)
-        qd = change * 30 * s**2 * (1 - s) ** 2 / duration
-        qdd = change * 60 * s * (1 - s) * (1 - 2 * s) / duration**2
-        tau = np.asarray(model.inverse_dynamics.map(len(s))(q.T, qd.T, qdd.T, phi)).T
+        q, qd, qdd = joints(t)
+        tau = np.asarray(model.inverse_dynamics.map(len(q))(q.T, qd.T, qdd.T, phi)).T
         return q, qd, qdd, tau
 
     return StageMotion(motion, duration)
@@ -94,9 +108,8 @@ def whole_jump(model: LegModel, phi: float, phases: tuple[str, ...], pushoff: St
     a move from touchdown into the crouch."""
     motions = {"pushoff": pushoff}
     if "flight" in phases:
-        q_to, qd_to, _, _ = pushoff.end()
-        motions["flight"] = free_flight(model, phi, q_to, qd_to)
+        q_to, qd_to, qdd_to, _ = pushoff.end()
+        motions["flight"] = free_flight(model, phi, (q_to, qd_to, qdd_to))
     if "landing" in phases:
-        Q_td = motions["flight"].end()[0]
-        motions["landing"] = into_crouch(model, phi, Q_td[3:], crouch)
+        motions["landing"] = into_crouch(model, phi, motions["flight"], crouch)
     return motions
