@@ -1,0 +1,90 @@
+"""Benchmark of the optimized whole jump (push-off, flight, landing) as a process, as ratios to
+``python -c "import casadi, numpy"`` measured in the same run.
+
+``jumpopt solve`` on ``problems/full_jump/{flat,tilt_plus10deg,tilt_minus10deg}.yaml`` with
+``method: collocation`` and ``phases: [pushoff, flight, landing]`` (written to a scratch folder,
+the robot by absolute path), with a filled solver cache (the untimed first runs fill it). Every
+figure is the median of interleaved repeats (one repeat runs every configuration once, in turn),
+printed beside the bare import, with the plan's whole-jump iterations and refinement rounds read
+from its ``summary.json``. ``--before CHECKOUT`` times the same problems with the code of an
+earlier checkout (run from that folder, its own filled cache; e.g. ``git worktree add --detach
+/tmp/before 7172717``).
+
+Run from the repository root: ``python benchmarks/bench_whole_jump.py [--repeats 3]
+[--before CHECKOUT]``. Other processes inflate the times: the load average is printed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+from bench_process import interleaved, machine, process_time
+
+REPO = Path(__file__).resolve().parents[1]
+TILTS = ("flat", "tilt_plus10deg", "tilt_minus10deg")
+
+
+def whole_jump_file(name: str, scratch: Path, checkout: Path) -> Path:
+    """``problems/full_jump/NAME.yaml`` of ``checkout`` as a whole-jump problem in ``scratch``."""
+    source = checkout / "problems" / "full_jump" / f"{name}.yaml"
+    lines = []
+    for line in source.read_text(encoding="utf-8").splitlines():
+        if line.startswith("robot:"):
+            line = f"robot: {checkout / 'problems' / 'robots' / 'miyadaira2018.yaml'}"
+        elif line.startswith("phases:"):
+            line = "phases: [pushoff, flight, landing]\nmethod: collocation"
+        lines.append(line)
+    path = scratch / f"{checkout.name}_{name}.yaml"
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path
+
+
+def solve_command(problem: Path, out: Path) -> list[str]:
+    return [sys.executable, "-m", "jumpopt", "solve", str(problem), "--out", str(out)]
+
+
+def iterations(out: Path) -> str:
+    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    refinement = summary["details"]["refinement"]
+    return (f"{refinement['iterations']} iterations, {max(len(refinement['rounds']) - 1, 0)} "
+            f"refinement re-solves, flight knots {refinement['knots']['flight']}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--before", type=Path, help="a checkout of an earlier commit, timed too")
+    args = parser.parse_args(argv)
+    checkouts = {"now": REPO} | ({"before": args.before.resolve()} if args.before else {})
+    print("machine:", machine())
+    with tempfile.TemporaryDirectory(prefix="bench_whole_jump_") as folder:
+        scratch = Path(folder)
+        configurations = {"bare import casadi, numpy": lambda: process_time(
+            [sys.executable, "-c", "import casadi, numpy"], scratch / "bare")}
+        notes = {}
+        for label, checkout in checkouts.items():
+            cache = scratch / f"cache_{label}"
+            for name in TILTS:
+                command = solve_command(whole_jump_file(name, scratch, checkout),
+                                        scratch / f"out_{label}_{name}")
+                process_time(command, cache, cwd=checkout)          # fill the cache, untimed
+                key = f"jumpopt solve {name} whole jump, {label} ({checkout}), filled cache"
+                configurations[key] = (lambda c=command, k=cache, w=checkout:
+                                       process_time(c, k, cwd=w))
+                notes[key] = iterations(scratch / f"out_{label}_{name}")
+        medians = interleaved(configurations, args.repeats)
+    bare = medians["bare import casadi, numpy"]
+    print(f"medians of {args.repeats} interleaved repeats; load average now {os.getloadavg()}")
+    for name, value in medians.items():
+        print(f"  {name}: {value:.3f} s = {value / bare:.1f}x the bare import"
+              + (f" ({notes[name]})" if name in notes else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
