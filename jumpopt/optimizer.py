@@ -55,6 +55,12 @@ WARM_START_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-6, "mu_strat
 #: IPOPT settings of a cold start (measured: ~14 iterations on the paper cases against ~40 with the
 #: defaults; benchmarks/bench_collocation.py).
 COLD_START_OPTIONS = {"mu_strategy": "adaptive", "bound_mult_init_method": "mu-based"}
+#: Solves of one structure that a session evaluates on the MX graph before it switches to the
+#: expanded SX (see :mod:`jumpopt.solvercache`). Loading the expanded functions costs about what
+#: ten warm solves save on them (case 03, N = 50: 0.45 s against 30 ms a solve; N = 400: about 4 s
+#: against 0.36 s), so a process that solves a structure once or a few times (``jumpopt solve``, a
+#: whole jump's rounds) never expands it, and a sweep worker expands it for the rest of its points.
+GRAPH_SOLVES = 10
 #: Statuses CasADi reports for a converged IPOPT or FATROP solve.
 _CONVERGED = {"Solve_Succeeded", "Solved_To_Acceptable_Level", "Success"}
 #: Limit families a failure report tries relaxing, one at a time.
@@ -72,6 +78,7 @@ class SolveOutcome:
     status: str
     success: bool
     stats: dict[str, Any]
+    evaluation: str = "graph"          # how the NLP was evaluated: see :mod:`jumpopt.solvercache`
 
 
 @dataclass(frozen=True)
@@ -92,7 +99,8 @@ class CollocationPlanner:
 
     def __init__(self) -> None:
         self._nlps: dict[Structure, Transcription] = {}
-        self._solvers: dict[tuple[Structure, str], ca.Function] = {}
+        self._solvers: dict[tuple[Structure, str, str], ca.Function] = {}
+        self._solves: dict[Structure, int] = {}
 
     # -- building ------------------------------------------------------------------------------
     def nlp(self, problem: JumpProblem, meshes: tuple[Mesh, ...] | None = None) -> Transcription:
@@ -106,15 +114,24 @@ class CollocationPlanner:
         """Build (or load) everything ``problem`` needs on its initial meshes, without solving."""
         self._solver(problem, self.nlp(problem), warm)
 
+    def evaluation(self, problem: JumpProblem, structure: Structure) -> str:
+        """How the next solve of ``structure`` evaluates the NLP (see :mod:`jumpopt.solvercache`):
+        compiled with ``collocation.jit``; else the MX graph for the first
+        :data:`GRAPH_SOLVES` solves of a structure in this session, then the expanded SX."""
+        if problem.collocation.jit:
+            return "compiled"
+        return "graph" if self._solves.get(structure, 0) < GRAPH_SOLVES else "expanded"
+
     def _solver(self, problem: JumpProblem, nlp: Transcription, warm: bool) -> ca.Function:
         settings = problem.collocation
         options = _solver_options(problem, warm)
-        key = (nlp.structure, repr(sorted(options.items())))
+        evaluation = self.evaluation(problem, nlp.structure)
+        key = (nlp.structure, repr(sorted(options.items())), evaluation)
         if key not in self._solvers:
             extra = ({"structure_detection": "auto", "equality": nlp.equality}
                      if settings.solver == "fatrop" else None)
             self._solvers[key] = solvercache.solver(nlp.structure.key(), nlp.nlp(), settings.solver,
-                                                    options, extra, jit=settings.jit)
+                                                    options, extra, evaluation)
         return self._solvers[key]
 
     # -- solving -------------------------------------------------------------------------------
@@ -220,7 +237,9 @@ class CollocationPlanner:
         return heuristic_pushoff(plan)
 
     def _run(self, problem, nlp, x0, duals, params, lbx, ubx) -> SolveOutcome:
+        evaluation = self.evaluation(problem, nlp.structure)
         solver = self._solver(problem, nlp, warm=duals is not None)
+        self._solves[nlp.structure] = self._solves.get(nlp.structure, 0) + 1
         arguments = {"x0": x0, "p": params, "lbx": lbx, "ubx": ubx, "lbg": nlp.lbg, "ubg": nlp.ubg}
         if duals is not None:
             arguments.update(lam_g0=duals[0], lam_x0=duals[1])
@@ -236,7 +255,7 @@ class CollocationPlanner:
         success = bool(stats.get("success", False)) and converged and violation <= 1e-5
         return SolveOutcome(x=x, lam_g=np.asarray(raw["lam_g"]).ravel(),
                             lam_x=np.asarray(raw["lam_x"]).ravel(), status=status,
-                            success=success, stats=stats)
+                            success=success, stats=stats, evaluation=evaluation)
 
     def _diagnose(self, problem: JumpProblem, attempt: Attempt) -> str:
         """Name the largest violated constraint group and, by relaxing one limit family at a
@@ -450,6 +469,7 @@ def _solver_statistics(outcome: SolveOutcome, objective_terms: dict[str, float],
         "objective_terms": objective_terms, "constraint_violation": violation,
         "time_total": total, "time_function_evaluations": evaluations,
         "time_solver": max(total - evaluations, 0.0), "time_wall": elapsed, "warm_start": warm,
+        "evaluation": outcome.evaluation,
     }
 
 

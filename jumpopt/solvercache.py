@@ -1,8 +1,20 @@
 """NLP solvers built once per structure, kept in this process and on disk.
 
 A solver is an ``nlpsol`` around one NLP (CasADi ``x``, ``p``, ``f``, ``g``) and one option set.
-Building it (expanding the NLP to SX, generating its gradient, constraint Jacobian and Lagrangian
-Hessian) costs far more than a solve, so :func:`solver` looks it up, in this order:
+Its functions (the NLP, its gradient, constraint Jacobian and Lagrangian Hessian) are evaluated in
+one of three ways, the *evaluation* (:data:`EVALUATIONS`):
+
+* ``graph``: the NLP's MX graph as it is, each constraint group one mapped SX function over the
+  knots, and its derivatives generated on that graph (maps of the point functions' derivatives).
+  Building it costs little (0.1 s at N = 50, 0.9 s at N = 400), it is kept in this process only,
+  and its evaluations cost about 3 to 4 times the expanded ones';
+* ``expanded``: the NLP expanded to one SX graph, with its derivatives: the fastest to evaluate,
+  but building it costs 0.5 s at N = 50 and 20 s at N = 400, and loading it from the disk cache
+  about as much as building the graph (0.45 s at N = 50): worth it for a structure solved many
+  times;
+* ``compiled`` (``jit``): the graph's generated C code, compiled once per machine (:mod:`jumpopt.jit`).
+
+For the expanded and the compiled evaluation :func:`solver` looks the solver up, in this order:
 
 1. **this process**: the derivative functions of the NLP's structure, kept per entry key. IPOPT
    takes them as options (``grad_f``, ``jac_g``, ``hess_lag``), so the cold and the warm solver of
@@ -54,6 +66,9 @@ MAX_ENTRIES = 24
 #: The derivative functions IPOPT accepts as options, by option name and nlpsol function name.
 _DERIVATIVES = {"grad_f": "nlp_grad_f", "jac_g": "nlp_jac_g", "hess_lag": "nlp_hess_l"}
 
+#: The evaluations :func:`solver` offers (see the module docstring).
+EVALUATIONS = ("graph", "expanded", "compiled")
+
 _derivatives: dict[str, list[ca.Function]] = {}      # entry key -> [F, grad_f, jac_g, hess_lag]
 _solvers: dict[str, ca.Function] = {}                # entry key (with options) -> whole solver
 _source_digest: list[str] = []
@@ -86,23 +101,28 @@ def entry_key(structure: str, plugin: str, jit: bool) -> str:
 
 
 def solver(structure: str, nlp: dict[str, ca.MX], plugin: str, options: dict[str, Any],
-           structure_options: dict[str, Any] | None = None, jit: bool = False) -> ca.Function:
+           structure_options: dict[str, Any] | None = None,
+           evaluation: str = "expanded") -> ca.Function:
     """A ready ``nlpsol`` of ``nlp`` for ``plugin`` (``ipopt`` or ``fatrop``) and ``options``.
 
     ``structure`` is the caller's key of everything the NLP depends on (two NLPs of one key must
     be the same NLP); ``structure_options`` are solver options that follow from the NLP itself
-    (FATROP's ``structure_detection`` and ``equality``) and take part in the entry; ``jit``
-    evaluates compiled code (falling back, with a warning, to interpreted evaluation when no C
-    compiler works).
+    (FATROP's ``structure_detection`` and ``equality``) and take part in the entry;
+    ``evaluation`` is one of :data:`EVALUATIONS` (``compiled`` falls back, with a warning, to
+    ``expanded`` when no C compiler works).
     """
+    if evaluation not in EVALUATIONS:
+        raise ValueError(f"evaluation {evaluation!r} is not one of {EVALUATIONS}")
     structure_options = structure_options or {}
     if plugin == "ipopt":
         options = {**options, **CHEAP_OPTIONS}
-    if jit:
+    if evaluation == "compiled":
         try:
             return _compiled(structure, nlp, plugin, {**options, **structure_options})
         except CompilerUnavailable as exc:
             warnings.warn(f"{exc}; using interpreted evaluation", stacklevel=3)
+    if evaluation == "graph":
+        return _graph_solver(structure, nlp, plugin, options, structure_options)
     if plugin == "ipopt" and not structure_options:
         functions = _ipopt_functions(entry_key(structure, plugin, False), nlp, options)
         nlp_function, *derivatives = functions
@@ -149,6 +169,25 @@ def _ipopt_functions(key: str, nlp: dict[str, ca.MX], options: dict[str, Any]) -
         _store_functions(folder, key, functions)
     _derivatives[key] = functions
     return functions
+
+
+def _graph_solver(structure: str, nlp: dict[str, ca.MX], plugin: str, options: dict[str, Any],
+                  structure_options: dict[str, Any]) -> ca.Function:
+    """An nlpsol evaluating ``nlp``'s MX graph; IPOPT's solvers of one structure share one set of
+    derivative functions, built in this process (never stored: building them costs about what
+    loading them would)."""
+    if plugin != "ipopt" or structure_options:
+        return ca.nlpsol("collocation", plugin, nlp, {**options, **structure_options,
+                                                      "expand": False})
+    key = "graph|" + entry_key(structure, plugin, False)
+    if key not in _derivatives:
+        nlp_function = _nlp_function(nlp)
+        built = ca.nlpsol("collocation", "ipopt", nlp_function, {**options, "expand": False})
+        _derivatives[key] = [nlp_function,
+                             *(built.get_function(name) for name in _DERIVATIVES.values())]
+    nlp_function, *derivatives = _derivatives[key]
+    shared = dict(zip(_DERIVATIVES, derivatives, strict=True))
+    return ca.nlpsol("collocation", plugin, nlp_function, {**options, **shared})
 
 
 def build_functions(nlp: dict[str, ca.MX], options: dict[str, Any]) -> list[ca.Function]:

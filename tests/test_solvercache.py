@@ -13,7 +13,7 @@ import time
 import casadi as ca
 import pytest
 
-from jumpopt import solvercache
+from jumpopt import optimizer, solvercache
 from jumpopt.jit import CACHE_VARIABLE
 from jumpopt.optimizer import CollocationPlanner
 from jumpopt.problem import with_overrides
@@ -45,6 +45,12 @@ def builds(monkeypatch):
     return count
 
 
+@pytest.fixture()
+def expanded(monkeypatch):
+    """Planner sessions evaluate the expanded SX from their first solve (the cached kind)."""
+    monkeypatch.setattr(optimizer, "GRAPH_SOLVES", 0)
+
+
 def tiny_nlp(shift: float = 1.0) -> dict[str, ca.MX]:
     """Rosenbrock's function on a disc of radius² p (optimum f ≈ 0.0457 for p = 1, shift = 1)."""
     x, p = ca.MX.sym("x", 2), ca.MX.sym("p")
@@ -71,7 +77,7 @@ def entry(folder):
     return headers[0], json.loads(headers[0].read_text())
 
 
-def test_a_loaded_solver_reaches_the_built_optimum_in_as_many_iterations(cache, builds):
+def test_a_loaded_solver_reaches_the_built_optimum_in_as_many_iterations(cache, builds, expanded):
     built = CollocationPlanner().solve(problem())
     assert len(builds) == 1 and entry(cache)
     solvercache.clear_memory()
@@ -82,7 +88,7 @@ def test_a_loaded_solver_reaches_the_built_optimum_in_as_many_iterations(cache, 
     assert loaded.solver["iterations"] == built.solver["iterations"]
 
 
-def test_cold_and_warm_solvers_share_one_set_of_derivatives(cache, builds):
+def test_cold_and_warm_solvers_share_one_set_of_derivatives(cache, builds, expanded):
     planner = CollocationPlanner()
     cold = planner.solve(problem())
     warm = planner.solve(with_overrides(problem(), {"tilt": "1 deg"}), warm_start=cold)
@@ -112,7 +118,7 @@ def _not_json(header, data):
 
 
 @pytest.mark.parametrize("damage", [_truncate, _other_casadi, _other_key, _not_json])
-def test_a_corrupt_entry_is_rebuilt(cache, builds, damage):
+def test_a_corrupt_entry_is_rebuilt(cache, builds, expanded, damage):
     reference = CollocationPlanner().solve(problem())
     header, data = entry(cache)
     damage(header, data)
@@ -154,7 +160,7 @@ def test_an_entry_of_another_nlp_under_the_same_key_is_rebuilt(cache, builds):
     assert f_two == pytest.approx(fresh, rel=1e-9) and f_two != pytest.approx(f_one, rel=1e-3)
 
 
-def test_fatrop_solvers_are_stored_whole_and_loaded(cache):
+def test_fatrop_solvers_are_stored_whole_and_loaded(cache, expanded):
     settings = {"collocation.solver": "fatrop"}
     built = CollocationPlanner().solve(with_overrides(problem(), settings))
     solvercache.clear_memory()
@@ -199,16 +205,19 @@ def test_a_compiled_entry_is_loaded_without_generating_code(cache, monkeypatch):
         return real(template, scratch)
 
     monkeypatch.setattr(solvercache, "compile_library", counted)
-    first = solve_tiny(solvercache.solver("tiny", tiny_nlp(), "ipopt", IPOPT, jit=True))
+    first = solve_tiny(solvercache.solver("tiny", tiny_nlp(), "ipopt", IPOPT,
+                                                  evaluation="compiled"))
     solvercache.clear_memory()
-    second = solve_tiny(solvercache.solver("tiny", tiny_nlp(), "ipopt", IPOPT, jit=True))
+    second = solve_tiny(solvercache.solver("tiny", tiny_nlp(), "ipopt", IPOPT,
+                                                  evaluation="compiled"))
     assert len(compiles) == 1
     assert second[0] == pytest.approx(first[0], rel=1e-9) and second[1] == first[1]
     header, data = entry(cache)
     (cache / data["payload"]).write_bytes(b"not a library")      # and a header that matches it
     header.write_text(json.dumps({**data, "length": 13,
                                   "sha256": hashlib.sha256(b"not a library").hexdigest()}))
-    third = solve_tiny(solvercache.solver("tiny", tiny_nlp(), "ipopt", IPOPT, jit=True))
+    third = solve_tiny(solvercache.solver("tiny", tiny_nlp(), "ipopt", IPOPT,
+                                                  evaluation="compiled"))
     assert len(compiles) == 2 and third[0] == pytest.approx(first[0], rel=1e-9)
 
 
@@ -228,14 +237,52 @@ def test_the_least_recently_used_entries_and_stale_orphans_are_removed(cache, mo
     assert len(list(cache.glob("*.casadi"))) == 2 and not orphan.exists()
 
 
-@pytest.mark.parametrize("jit", [False, True])
-def test_an_unwritable_cache_folder_warns_and_solves(tmp_path, monkeypatch, jit):
+@pytest.mark.parametrize("evaluation", ["expanded", "compiled"])
+def test_an_unwritable_cache_folder_warns_and_solves(tmp_path, monkeypatch, evaluation):
     blocked = tmp_path / "a_file"
     blocked.write_text("not a folder")
     monkeypatch.setenv(CACHE_VARIABLE, str(blocked))
     solvercache.clear_memory()
     with pytest.warns(UserWarning, match=r"solver cache .*a_file is not writable"):
-        objective, _ = solve_tiny(solvercache.solver("tiny", tiny_nlp(), "ipopt", IPOPT, jit=jit))
+        objective, _ = solve_tiny(solvercache.solver("tiny", tiny_nlp(), "ipopt", IPOPT,
+                                                     evaluation=evaluation))
     assert objective == pytest.approx(solve_tiny(ca.nlpsol("f", "ipopt", tiny_nlp(), IPOPT))[0],
                                       rel=1e-9)
     solvercache.clear_memory()
+
+
+def test_a_session_evaluates_the_graph_first_and_expands_after_graph_solves(
+        cache, builds, monkeypatch):
+    monkeypatch.setattr(optimizer, "GRAPH_SOLVES", 2)
+    planner = CollocationPlanner()
+    results = [planner.solve(problem())]
+    for degrees in (1, 2):
+        tilted = with_overrides(problem(), {"tilt": f"{degrees} deg"})
+        results.append(planner.solve(tilted, warm_start=results[-1]))
+    assert [r.solver["evaluation"] for r in results] == ["graph", "graph", "expanded"]
+    assert len(builds) == 1 and entry(cache)          # only the expanded one is stored
+    expanded = CollocationPlanner()
+    monkeypatch.setattr(optimizer, "GRAPH_SOLVES", 0)
+    reference = expanded.solve(problem())
+    assert reference.solver["evaluation"] == "expanded" and results[0].success
+    assert results[0].solver["objective"] == pytest.approx(reference.solver["objective"],
+                                                           rel=1e-9)
+    assert results[0].solver["iterations"] == reference.solver["iterations"]
+
+
+def test_graph_solvers_of_one_structure_share_one_set_of_derivatives(cache, builds):
+    planner = CollocationPlanner()
+    cold = planner.solve(problem())
+    warm = planner.solve(with_overrides(problem(), {"tilt": "1 deg"}), warm_start=cold)
+    assert cold.solver["evaluation"] == warm.solver["evaluation"] == "graph"
+    assert warm.success and warm.solver["warm_start"] and not builds
+    assert not list(cache.glob("*.json"))             # nothing stored
+    functions = {hash(planner._solver(problem(), planner.nlp(problem()), start)
+                      .get_function("nlp_hess_l"))
+                 for start in (False, True)}
+    assert len(functions) == 1
+
+
+def test_an_unknown_evaluation_is_refused():
+    with pytest.raises(ValueError, match="evaluation 'sx' is not one of"):
+        solvercache.solver("tiny", tiny_nlp(), "ipopt", IPOPT, evaluation="sx")
