@@ -57,10 +57,11 @@ WARM_START_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-6, "mu_strat
 COLD_START_OPTIONS = {"mu_strategy": "adaptive", "bound_mult_init_method": "mu-based"}
 #: Solves of one structure that a session evaluates on the MX graph before it switches to the
 #: expanded SX (see :mod:`jumpopt.solvercache`). Loading the expanded functions costs about what
-#: ten warm solves save on them (case 03, N = 50: 0.45 s against 30 ms a solve; N = 400: about 4 s
-#: against 0.36 s), so a process that solves a structure once or a few times (``jumpopt solve``, a
-#: whole jump's rounds) never expands it, and a sweep worker expands it for the rest of its points.
-GRAPH_SOLVES = 10
+#: four warm solves save on them (case 03, N = 50, warm re-solves 0.5° apart, 3 iterations: 0.17 s
+#: of evaluations on the graph against 0.06 s expanded; loading 0.45 s), so a process that solves
+#: a structure once or a few times (``jumpopt solve``, a whole jump's rounds) never expands it,
+#: and a sweep worker expands it for the rest of its points.
+GRAPH_SOLVES = 4
 #: Statuses CasADi reports for a converged IPOPT or FATROP solve.
 _CONVERGED = {"Solve_Succeeded", "Solved_To_Acceptable_Level", "Success"}
 #: Limit families a failure report tries relaxing, one at a time.

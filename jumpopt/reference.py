@@ -110,7 +110,8 @@ SUMMARY_DOCS: list[tuple[str, str, str]] = [
                    "landing: peak and max |τ| [N·m], zmp_margin [m], friction_ratio_max, "
                    "min_normal_force [N]"),
     ("solver", "", "solver statistics: status, iterations, objective and its terms, "
-                   "constraint_violation, times [s], warm_start"),
+                   "constraint_violation, times [s], warm_start, evaluation (graph, "
+                   "expanded or compiled)"),
     ("details", "", "planner specific: the heuristic's CoM law; the optimizer's knots "
                     "(t [s], q, qd, qdd, tau) and structure; the judged grid"),
     ("problem", "", "the problem as loaded, robot embedded (the fields above, SI, radians)"),
