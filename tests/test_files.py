@@ -3,20 +3,25 @@ sweeps that refuse a changed specification and recompute damaged points (docs/fi
 
 from __future__ import annotations
 
+import collections
 import errno
 import json
+import math
 import os
 import shutil
 import subprocess
 import threading
 import uuid
 
+import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from conftest import PROBLEMS, make_problem
 from jumpopt.cli import main
 from jumpopt.errors import OutputError, ProblemError, ResultError
-from jumpopt.fileio import TEMPORARY_PREFIX
+from jumpopt.fileio import TEMPORARY_PREFIX, json_text
 from jumpopt.planners import make_planner
 from jumpopt.result import SUMMARY_FILE, TRAJECTORY_FILE, PlanResult, text_digest
 from jumpopt.sweep import sweep_from_data
@@ -227,3 +232,81 @@ def test_leftovers_of_an_interrupted_write_do_not_block_a_folder(tmp_path):
     (variant / f"{TEMPORARY_PREFIX}0000.x1").mkdir(parents=True)
     SweepStore.open(folder, tiny_sweep())
     assert list(variant.iterdir()) == []
+
+
+# -- sweep points: written by threads of the sweep's process, each folder whole ----------------
+def test_every_file_of_a_sweep_point_is_on_disk_before_its_folder_appears(tmp_path, monkeypatch):
+    import jumpopt.fileio as fileio
+    from jumpopt.sweep import run_sweep
+
+    flushed, appeared = set(), []
+    fsync, swap_in = os.fsync, fileio._swap_in
+
+    def recording_fsync(fd):
+        fsync(fd)
+        flushed.add(os.fstat(fd).st_ino)
+
+    def recording_swap_in(temporary, target):
+        if target.parent.name == "heuristic":
+            appeared.append(sorted(p.name for p in temporary.iterdir()))
+            assert {p.stat().st_ino for p in temporary.iterdir()} <= flushed, "not flushed"
+        swap_in(temporary, target)
+
+    monkeypatch.setattr(fileio.os, "fsync", recording_fsync)
+    monkeypatch.setattr(fileio, "_swap_in", recording_swap_in)
+    run_sweep(tiny_sweep(), tmp_path / "s", executor="serial", figures=False)
+    assert appeared == [[RECORD_FILE, SUMMARY_FILE, TRAJECTORY_FILE]] * 2
+    assert not leftovers(tmp_path)
+    mode = os.stat(tmp_path / "s" / "points" / "heuristic" / "0001" / SUMMARY_FILE).st_mode
+    assert mode & 0o777 == 0o666 & ~fileio._umask()
+
+
+def test_a_failed_point_write_stops_the_sweep_naming_the_file_and_leaves_no_part(tmp_path,
+                                                                               monkeypatch):
+    import jumpopt.sweep.store as store_module
+    from jumpopt.sweep import run_sweep
+
+    write_new = store_module.write_new
+
+    def full_at_the_second_point(path, text):
+        if path.parent.name.startswith(f"{TEMPORARY_PREFIX}0001.") and path.name == SUMMARY_FILE:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+        write_new(path, text)
+
+    monkeypatch.setattr(store_module, "write_new", full_at_the_second_point)
+    with pytest.raises(OutputError, match=r"points/heuristic/0001/summary\.json: cannot write: "
+                                          r"No space left on device"):
+        run_sweep(tiny_sweep(), tmp_path / "s", executor="serial", figures=False)
+    points = tmp_path / "s" / "points" / "heuristic"
+    assert sorted(p.name for p in points.iterdir()) == ["0000"] and not leftovers(tmp_path)
+    monkeypatch.undo()
+    assert set(SweepStore.open(tmp_path / "s", tiny_sweep()).done) == {("heuristic", 0)}
+
+
+def _reference_json(data) -> str:
+    """Python's own encoder on the values as :func:`jumpopt.fileio._jsonable` makes them."""
+    from jumpopt.fileio import _jsonable
+
+    return json.dumps(_jsonable(data), indent=2, allow_nan=False) + "\n"
+
+
+_SCALARS = (st.none() | st.booleans() | st.integers(-10**20, 10**20) | st.floats()
+            | st.text(max_size=8) | st.floats().map(np.float64) | st.integers(-99, 99).map(np.int64)
+            | st.booleans().map(np.bool_))
+_VALUES = st.recursive(_SCALARS, lambda inner: (
+    st.lists(inner, max_size=5) | st.lists(inner, max_size=5).map(tuple)
+    | st.lists(st.floats(), max_size=6) | st.lists(st.integers(-5, 5), max_size=4)
+    | st.dictionaries(st.text(max_size=5) | st.integers(-3, 3), inner, max_size=4)), max_leaves=30)
+
+
+@settings(max_examples=60, deadline=None)
+@given(_VALUES)
+def test_json_text_is_pythons_indented_json_character_for_character(data):
+    assert json_text(data) == _reference_json(data)
+
+
+def test_json_text_leaves_what_json_refuses_to_pythons_encoder():
+    with pytest.raises(TypeError, match="not JSON serializable"):
+        json_text({"a": [1.0, {"b": object()}]})
+    assert json_text({"a": collections.OrderedDict(x=[1.5, math.nan])}) == \
+        _reference_json({"a": {"x": [1.5, None]}})
