@@ -9,21 +9,25 @@ reference:
   ``jumpopt --help``, ``import jumpopt.optimizer`` and ``jumpopt solve problems/optimized/case03.yaml``
   with an empty solver cache (builds and stores the solver) and with a filled one (loads it), and
   the same problem with ``collocation.jit: true`` and a filled cache (loads the compiled library;
-  the one compile that fills it is not timed);
+  the one compile that fills it is not timed), and the whole jump (``full_jump:flat`` planned by
+  the optimizer through its landing) with a filled cache;
 * in-process solver preparation for case 03 (N = 50, IPOPT): building a cold and a warm solver as
   before the cache (two ``nlpsol`` with ``expand``, each deriving its own functions) is the
-  reference; the cache building one set of functions for both, and loading it from disk;
+  reference; the cache building one set of expanded functions for both, loading it from disk,
+  and building the MX graph's functions (a session's first solves: never stored);
 * the 41-point, 3-planner sweep ``problems/sweeps/paper_tilt.yaml`` with 2 workers and warm starts
   (process start, worker spawn and writing included), with an empty cache as the reference, a
   filled one (its workers load the solver instead of building it), and a filled one writing the
   figures too (the command as a user types it); each beside the bare import, with its non-solver
-  share: 1 − Σ solve times / (2 × wall), read from the sweep's own ``sweep.csv``.
+  share: 1 − Σ solve times / (2 × wall), read from the sweep's own ``sweep.csv``, and its CPU
+  time (parent and workers, user + system: less sensitive to other processes than the wall);
+  with ``--before``, the filled-cache sweep run by that checkout's code too.
 
 Run from the repository root: ``python benchmarks/bench_process.py [--repeats 5]
 [--sweep-repeats 3] [--before CHECKOUT] [--json results/benchmarks/bench_process.json]``, where
 ``--before`` names a checkout of an earlier commit whose ``jumpopt solve`` is timed as well, with
-an empty and a filled solver cache (run from that folder, so it imports that code; e.g.
-``git worktree add --detach /tmp/before 7687dfc``).
+an empty and a filled solver cache, and whose filled-cache sweep is timed beside this code's (run
+from that folder, so it imports that code; e.g. ``git worktree add --detach /tmp/before 7687dfc``).
 The machine (CPU, cores) and its load average before and after are printed and stored: other
 processes inflate the times. Every timed process keeps Python's bytecode in the scratch folder
 (``PYTHONPYCACHEPREFIX``, as an installed package has its ``.pyc`` files; the untimed first runs
@@ -38,6 +42,7 @@ import csv
 import json
 import os
 import platform
+import resource
 import statistics
 import subprocess
 import sys
@@ -49,6 +54,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 CASE = REPO / "problems" / "optimized" / "case03.yaml"
 SWEEP = REPO / "problems" / "sweeps" / "paper_tilt.yaml"
+WHOLE_JUMP = REPO / "problems" / "full_jump" / "flat.yaml"
 CACHE_VARIABLE = "JUMPOPT_CACHE_DIR"
 
 
@@ -100,14 +106,29 @@ def compiled_case(scratch: Path) -> Path:
     return path
 
 
+def whole_jump_case(scratch: Path) -> Path:
+    """``full_jump:flat`` planned by the optimizer as a whole jump (push-off, flight, landing),
+    as a problem file in ``scratch``."""
+    text = WHOLE_JUMP.read_text(encoding="utf-8")
+    text = text.replace("robot: ../robots/", f"robot: {WHOLE_JUMP.parent.parent / 'robots'}/")
+    text = text.replace("\nphases: [pushoff, flight]\n",
+                        "\nmethod: collocation\nphases: [pushoff, flight, landing]\n")
+    path = scratch / "whole_jump.yaml"
+    path.write_text(text, "utf-8")
+    return path
+
+
 def process_figures(scratch: Path, repeats: int, before: Path | None) -> dict[str, float]:
     python = sys.executable
     solve = [python, "-m", "jumpopt", "solve", str(CASE), "--out", str(scratch / "out")]
     compiled = [python, "-m", "jumpopt", "solve", str(compiled_case(scratch)), "--out",
                 str(scratch / "out_jit")]
+    whole = [python, "-m", "jumpopt", "solve", str(whole_jump_case(scratch)), "--out",
+             str(scratch / "out_whole")]
     filled = scratch / "filled"
     process_time(solve, filled)                                      # fill it once, untimed
     process_time(compiled, filled)
+    process_time(whole, filled)
     counter = iter(range(10**6))
 
     def empty() -> Path:
@@ -124,14 +145,18 @@ def process_figures(scratch: Path, repeats: int, before: Path | None) -> dict[st
         "jumpopt solve case03 (jit), filled cache": lambda: process_time(compiled, filled),
         "jumpopt solve case03, filled cache, no bytecode cache": lambda: process_time(
             solve, filled, bytecode=False),
+        "jumpopt solve whole jump, filled cache": lambda: process_time(whole, filled),
     }
     if before is not None:
         before_filled = scratch / "before_filled"
         process_time(solve, before_filled, cwd=before)              # fill it once, untimed
+        process_time(whole, before_filled, cwd=before)
         configurations[f"jumpopt solve case03, code of {before}, empty cache"] = \
             lambda: process_time(solve, scratch / f"before{next(counter)}", cwd=before)
         configurations[f"jumpopt solve case03, code of {before}, filled cache"] = \
             lambda: process_time(solve, before_filled, cwd=before)
+        configurations[f"jumpopt solve whole jump, code of {before}, filled cache"] = \
+            lambda: process_time(whole, before_filled, cwd=before)
     return interleaved(configurations, repeats)
 
 
@@ -155,13 +180,14 @@ def preparation_figures(scratch: Path, repeats: int) -> dict[str, float]:
             ca.nlpsol("collocation", "ipopt", nlp.nlp(), {**option, "expand": True})
         return time.perf_counter() - start
 
-    def cached(folder: Callable[[], Path]) -> Callable[[], float]:
+    def cached(folder: Callable[[], Path], evaluation: str = "expanded") -> Callable[[], float]:
         def run() -> float:
             os.environ[CACHE_VARIABLE] = str(folder())
             solvercache.clear_memory()
             start = time.perf_counter()
             for option in options:
-                solvercache.solver(nlp.structure.key(), nlp.nlp(), "ipopt", option)
+                solvercache.solver(nlp.structure.key(), nlp.nlp(), "ipopt", option,
+                                   evaluation=evaluation)
             return time.perf_counter() - start
         return run
 
@@ -172,27 +198,41 @@ def preparation_figures(scratch: Path, repeats: int) -> dict[str, float]:
         "cold + warm solver, one build shared, stored": cached(
             lambda: scratch / f"build{next(counter)}"),
         "cold + warm solver, loaded from disk": cached(lambda: filled),
+        "cold + warm solver, MX graph (built here, not stored)": cached(
+            lambda: scratch / f"graph{next(counter)}", "graph"),
     }, repeats)
 
 
-def sweep_figures(scratch: Path, repeats: int) -> tuple[dict[str, float], dict[str, float]]:
-    """Median wall times of the paper_tilt sweep (2 workers) and the median non-solver share of
+def sweep_figures(scratch: Path, repeats: int, before: Path | None = None
+                  ) -> tuple[dict[str, float], dict[str, float], dict[str, float]]:
+    """Median wall times of the paper_tilt sweep (2 workers), the median non-solver share of
     each configuration: 1 − Σ solve times / (2 × wall), the share of the two workers' time not
     spent in a planner's ``solve`` (process start, verdicts, serialization, waiting for the
-    parent's writes, the figures at the end)."""
+    parent's writes, the figures at the end), and the median CPU time [s] of the sweep's
+    processes (parent and workers: user + system). With ``before``, that checkout's code runs the
+    filled-cache sweep too (its cache filled once, untimed)."""
     def command(out: Path, figures: bool) -> list[str]:
         return [sys.executable, "-m", "jumpopt", "sweep", str(SWEEP), "--out", str(out),
                 "--workers", "2", "--quiet", *(() if figures else ("--no-figures",))]
 
     filled = scratch / "sweep_filled"
     process_time(command(scratch / "sweep_fill", False), filled)
+    if before is not None:
+        process_time(command(scratch / "sweep_fill_before", False), scratch / "sweep_before",
+                     cwd=before)
     counter = iter(range(10**6))
     shares: dict[str, list[float]] = {}
+    cpu: dict[str, list[float]] = {}
 
-    def run(name: str, cache: Callable[[], Path], figures: bool) -> Callable[[], float]:
+    def run(name: str, cache: Callable[[], Path], figures: bool,
+            cwd: Path = REPO) -> Callable[[], float]:
         def timed() -> float:
             out = scratch / f"sweep{next(counter)}"
-            wall = process_time(command(out, figures), cache())
+            used = resource.getrusage(resource.RUSAGE_CHILDREN)
+            wall = process_time(command(out, figures), cache(), cwd=cwd)
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpu.setdefault(name, []).append(after.ru_utime - used.ru_utime
+                                            + after.ru_stime - used.ru_stime)
             with (out / "sweep.csv").open(newline="", encoding="utf-8") as table:
                 solving = sum(float(row["solve_time"] or 0.0) for row in csv.DictReader(table))
             shares.setdefault(name, []).append(1.0 - solving / (2 * wall))
@@ -201,13 +241,17 @@ def sweep_figures(scratch: Path, repeats: int) -> tuple[dict[str, float], dict[s
 
     configurations = {
         "paper_tilt sweep, 2 workers, empty cache": (
-            lambda: scratch / f"sweep_empty{next(counter)}", False),
-        "paper_tilt sweep, 2 workers, filled cache": (lambda: filled, False),
-        "paper_tilt sweep, 2 workers, filled cache, figures": (lambda: filled, True),
+            lambda: scratch / f"sweep_empty{next(counter)}", False, REPO),
+        "paper_tilt sweep, 2 workers, filled cache": (lambda: filled, False, REPO),
+        "paper_tilt sweep, 2 workers, filled cache, figures": (lambda: filled, True, REPO),
     }
-    walls = interleaved({name: run(name, cache, figures)
-                         for name, (cache, figures) in configurations.items()}, repeats)
-    return walls, {name: statistics.median(values) for name, values in shares.items()}
+    if before is not None:
+        configurations[f"paper_tilt sweep, filled cache, code of {before.name}"] = (
+            lambda: scratch / "sweep_before", False, before)
+    walls = interleaved({name: run(name, cache, figures, cwd)
+                         for name, (cache, figures, cwd) in configurations.items()}, repeats)
+    return (walls, {name: statistics.median(values) for name, values in shares.items()},
+            {name: statistics.median(values) for name, values in cpu.items()})
 
 
 def report(title: str, figures: dict[str, float], reference: str) -> list[str]:
@@ -233,7 +277,7 @@ def main() -> None:
         BYTECODE["prefix"] = scratch / "pycache"
         processes = process_figures(scratch, args.repeats, args.before)
         preparation = preparation_figures(scratch, args.repeats)
-        sweeps, shares = sweep_figures(scratch, args.sweep_repeats)
+        sweeps, shares, cpu = sweep_figures(scratch, args.sweep_repeats, args.before)
     after = os.getloadavg()
     lines = [f"machine: {before['cpu']}, {before['cores']} cores, Python {before['python']}; "
              f"load average before {before['load_average'][0]:.2f}, after {after[0]:.2f}"]
@@ -243,7 +287,8 @@ def main() -> None:
     sweep_lines = report("sweep wall time", sweeps, "paper_tilt sweep, 2 workers, empty cache")
     bare = processes["bare import casadi, numpy"]
     sweep_lines += [f"  {name:<52} {value / bare:9.1f}x the bare import, non-solver share "
-                    f"{100 * shares[name]:.0f} %" for name, value in sweeps.items()]
+                    f"{100 * shares[name]:.0f} %, CPU {cpu[name]:.1f} s"
+                    for name, value in sweeps.items()]
     lines += sweep_lines
     print("\n".join(lines))
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
@@ -251,7 +296,8 @@ def main() -> None:
         "machine": {**before, "load_average_after": list(after)},
         "repeats": args.repeats, "sweep_repeats": args.sweep_repeats, "unit": "s (medians)",
         "process": processes, "preparation": preparation, "sweep": sweeps,
-        "sweep_non_solver_share": shares}, indent=1) + "\n")
+        "sweep_non_solver_share": shares,
+        "sweep_cpu_time": cpu}, indent=1) + "\n")
 
 
 if __name__ == "__main__":
