@@ -9,8 +9,8 @@ reference:
   ``jumpopt --help``, ``import jumpopt.optimizer`` and ``jumpopt solve problems/optimized/case03.yaml``
   with an empty solver cache (builds and stores the solver) and with a filled one (loads it), and
   the same problem with ``collocation.jit: true`` and a filled cache (loads the compiled library;
-  the one compile that fills it is not timed), and the whole jump (``full_jump:flat`` planned by
-  the optimizer through its landing) with a filled cache;
+  the one compile that fills it is not timed) (the whole jump as a process:
+  ``bench_whole_jump.py``);
 * in-process solver preparation for case 03 (N = 50, IPOPT): building a cold and a warm solver as
   before the cache (two ``nlpsol`` with ``expand``, each deriving its own functions) is the
   reference; the cache building one set of expanded functions for both, loading it from disk,
@@ -54,7 +54,6 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 CASE = REPO / "problems" / "optimized" / "case03.yaml"
 SWEEP = REPO / "problems" / "sweeps" / "paper_tilt.yaml"
-WHOLE_JUMP = REPO / "problems" / "full_jump" / "flat.yaml"
 CACHE_VARIABLE = "JUMPOPT_CACHE_DIR"
 
 
@@ -106,29 +105,14 @@ def compiled_case(scratch: Path) -> Path:
     return path
 
 
-def whole_jump_case(scratch: Path) -> Path:
-    """``full_jump:flat`` planned by the optimizer as a whole jump (push-off, flight, landing),
-    as a problem file in ``scratch``."""
-    text = WHOLE_JUMP.read_text(encoding="utf-8")
-    text = text.replace("robot: ../robots/", f"robot: {WHOLE_JUMP.parent.parent / 'robots'}/")
-    text = text.replace("\nphases: [pushoff, flight]\n",
-                        "\nmethod: collocation\nphases: [pushoff, flight, landing]\n")
-    path = scratch / "whole_jump.yaml"
-    path.write_text(text, "utf-8")
-    return path
-
-
 def process_figures(scratch: Path, repeats: int, before: Path | None) -> dict[str, float]:
     python = sys.executable
     solve = [python, "-m", "jumpopt", "solve", str(CASE), "--out", str(scratch / "out")]
     compiled = [python, "-m", "jumpopt", "solve", str(compiled_case(scratch)), "--out",
                 str(scratch / "out_jit")]
-    whole = [python, "-m", "jumpopt", "solve", str(whole_jump_case(scratch)), "--out",
-             str(scratch / "out_whole")]
     filled = scratch / "filled"
     process_time(solve, filled)                                      # fill it once, untimed
     process_time(compiled, filled)
-    process_time(whole, filled)
     counter = iter(range(10**6))
 
     def empty() -> Path:
@@ -145,18 +129,14 @@ def process_figures(scratch: Path, repeats: int, before: Path | None) -> dict[st
         "jumpopt solve case03 (jit), filled cache": lambda: process_time(compiled, filled),
         "jumpopt solve case03, filled cache, no bytecode cache": lambda: process_time(
             solve, filled, bytecode=False),
-        "jumpopt solve whole jump, filled cache": lambda: process_time(whole, filled),
     }
     if before is not None:
         before_filled = scratch / "before_filled"
         process_time(solve, before_filled, cwd=before)              # fill it once, untimed
-        process_time(whole, before_filled, cwd=before)
         configurations[f"jumpopt solve case03, code of {before}, empty cache"] = \
             lambda: process_time(solve, scratch / f"before{next(counter)}", cwd=before)
         configurations[f"jumpopt solve case03, code of {before}, filled cache"] = \
             lambda: process_time(solve, before_filled, cwd=before)
-        configurations[f"jumpopt solve whole jump, code of {before}, filled cache"] = \
-            lambda: process_time(whole, before_filled, cwd=before)
     return interleaved(configurations, repeats)
 
 
