@@ -7,7 +7,8 @@ reference:
 
 * process times (new ``python`` processes): ``python -c "import casadi, numpy"`` is the reference;
   ``jumpopt --help``, ``import jumpopt.optimizer`` and ``jumpopt solve problems/optimized/case03.yaml``
-  with an empty solver cache (builds and stores the solver) and with a filled one (loads it), and
+  with an empty solver cache and with a filled one (a one-shot solve evaluates the MX graph, built
+  in the process, so the cache holds only the robot model's functions for it), and
   the same problem with ``collocation.jit: true`` and a filled cache (loads the compiled library;
   the one compile that fills it is not timed) (the whole jump as a process:
   ``bench_whole_jump.py``);
