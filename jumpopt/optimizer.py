@@ -55,6 +55,13 @@ WARM_START_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-6, "mu_strat
 #: IPOPT settings of a cold start (measured: ~14 iterations on the paper cases against ~40 with the
 #: defaults; benchmarks/bench_collocation.py).
 COLD_START_OPTIONS = {"mu_strategy": "adaptive", "bound_mult_init_method": "mu-based"}
+#: FATROP runs to a tenth of ``collocation.tolerance``: it measures complementarity unscaled and
+#: stops when its barrier parameter is about tol/11, so its objective lies above the optimum by
+#: that times the active bounds (about 600 at N = 1000: 5e-6 relative at 1e-8; 2e-7 at 1e-9).
+FATROP_TOLERANCE_FACTOR = 0.1
+#: FATROP settings of a warm start (it takes the primal point only: a small initial barrier
+#: parameter and bound push keep it near the neighbouring solution).
+FATROP_WARM_START_OPTIONS = {"mu_init": 1e-6, "bound_push": 1e-9, "bound_frac": 1e-9}
 #: Statuses CasADi reports for a converged IPOPT or FATROP solve.
 _CONVERGED = {"Solve_Succeeded", "Solved_To_Acceptable_Level", "Success"}
 #: Limit families a failure report tries relaxing, one at a time.
@@ -288,9 +295,13 @@ def pack_guess(nlp: Transcription, motions: dict[str, StageMotion], phi: float) 
 def _solver_options(problem: JumpProblem, warm: bool) -> dict[str, Any]:
     settings = problem.collocation
     if settings.solver == "fatrop":
-        return {"print_time": False, "error_on_fail": False,
-                "fatrop": {"print_level": 10 if settings.verbose else 0,
-                           "max_iter": settings.max_iterations, "tol": settings.tolerance}}
+        fatrop = {"print_level": 10 if settings.verbose else 0,
+                  "max_iter": settings.max_iterations,
+                  "tol": settings.tolerance * FATROP_TOLERANCE_FACTOR,
+                  "constr_viol_tol": settings.tolerance}
+        if warm:
+            fatrop.update(FATROP_WARM_START_OPTIONS)
+        return {"print_time": False, "error_on_fail": False, "fatrop": fatrop}
     ipopt = {"print_level": 5 if settings.verbose else 0, "sb": "yes",
              "max_iter": settings.max_iterations, "tol": settings.tolerance,
              "constr_viol_tol": settings.tolerance}
@@ -387,6 +398,7 @@ def relax(nlp: Transcription, family: str, params: np.ndarray, lbx: np.ndarray,
         widen(("q",), None)
     elif family == "torque_rate_limit":
         params[layout["torque_rate_limit"].indices] *= 100.0
+        widen(("tau_rate", "tau_rate_start", "tau_rate_end"), 100.0)
     elif family == "actuator_envelope":
         params[layout["stall_torque"].indices] *= 10.0
         params[layout["no_load_speed"].indices] *= 10.0

@@ -11,8 +11,10 @@ collocation, as in Moreno-Martín et al.'s trapezoidal and Hermite–Simpson var
 * ``hermite_simpson``: s ∈ {0, h/2, h}; q̈ quadratic, q̇ cubic, q quartic:
   q̇_{k+1} = q̇_k + h/6·(a_0 + 4a_m + a_1), q_{k+1} = q_k + h·q̇_k + h²/6·(a_0 + 2a_m).
 
-Joint torques (and any control) follow the same Lagrange polynomial through their values at the
-collocation points: linear (trapezoidal) or quadratic (Hermite–Simpson).
+Joint torques follow the same Lagrange polynomial through their values at the collocation points:
+linear (trapezoidal) or quadratic (Hermite–Simpson). The NLP gives an interval's torque polynomial
+by its start value and its end slopes (:meth:`Scheme.from_slopes`), so that a torque-rate limit is
+a bound on variables.
 
 The functions are written once and evaluate CasADi expressions (the NLP's transitions) and numpy
 arrays (the interpolant of a solution) alike; polynomial coefficients are (rows, …) arrays.
@@ -67,6 +69,30 @@ class Scheme:
             total = total + order * c * power
             power = power * s
         return total
+
+    @property
+    def slope_count(self) -> int:
+        """How many end slopes give an interval's polynomial with its start value: 1 (the linear
+        one's slope) or 2 (a quadratic's slopes at the interval's start and end)."""
+        return len(SCHEMES[self.name]) - 1
+
+    def from_slopes(self, start, slopes: tuple, h) -> tuple:
+        """Values at the collocation points of the polynomial that starts at ``start`` with the
+        end slopes ``slopes`` (:attr:`slope_count` of them) over an interval of length ``h``:
+        (a, a + h·s) or (a, a + h·(3s₀ + s₁)/8, a + h·(s₀ + s₁)/2)."""
+        if self.has_midpoint:
+            first, last = slopes
+            return start, start + h * (3 * first + last) / 8, start + h * (first + last) / 2
+        (slope,) = slopes
+        return start, start + h * slope
+
+    def end_slopes(self, values: tuple, h) -> tuple:
+        """The end slopes of the polynomial through ``values`` (inverse of :meth:`from_slopes`);
+        the extremes of its slope, which is at most linear."""
+        coefficients = self.coefficients(values, h)
+        if self.has_midpoint:
+            return self.slope(coefficients, 0), self.slope(coefficients, h)
+        return (self.slope(coefficients, 0),)
 
     @staticmethod
     def integrate(q0, qd0, acceleration: tuple, s):

@@ -3,18 +3,38 @@ interpolant.
 
 A stage is a chain of knots on a :class:`~jumpopt.ocp.mesh.Mesh` over its free duration T. At knot
 k its **state** is x_k = (q, q̇, q̈, τ, T[, extra carried values]); over interval k its **controls**
-u_k are the acceleration and the torque at the interval's other collocation points (its end, and
-its midpoint for Hermite–Simpson). The transition x_{k+1} = F(x_k, u_k) integrates the
-acceleration polynomial exactly (:mod:`jumpopt.ocp.scheme`), so the stage's interpolant is the
-motion itself and the NLP has the explicit stage-wise structure that FATROP exploits; IPOPT solves
-the very same NLP.
+u_k are the acceleration at the interval's other collocation points (its end, and its midpoint for
+Hermite–Simpson) and the interval's torque polynomial. The transition x_{k+1} = F(x_k, u_k)
+integrates the acceleration polynomial exactly (:mod:`jumpopt.ocp.scheme`), so the stage's
+interpolant is the motion itself and the NLP has the explicit stage-wise structure that FATROP
+exploits.
+
+The torque polynomial over an interval, and so the torque-rate limit |τ̇| ≤ τ̇_max (exact: the
+slope of a polynomial of degree ≤ 2 is extreme at the interval's ends), has two equivalent
+transcriptions, one per solver (``rate_bounds``):
+
+* **values** (IPOPT): the controls are the torque at the interval's other collocation points
+  (``tau_end``, ``tau_mid``, bounded by the torque limits), and the limit is the inequality
+  |τ'(0)·h|, |τ'(h)·h| ≤ τ̇_max·h on them, with h = T·Δs;
+* **slopes** (FATROP): the controls are the polynomial's end slopes (``tau_rate``, or
+  ``tau_rate_start`` and ``tau_rate_end``), bounded by ±τ̇_max; τ at the interval's end and
+  midpoint follow from the knot's torque (:meth:`~jumpopt.ocp.scheme.Scheme.from_slopes`), and
+  the midpoint's torque limit is an inequality. Written on the values, each active rate limit is
+  a strongly weighted inequality tying a knot's state (τ_k and the duration T) to the control;
+  FATROP's Riccati recursion then needed inertia corrections larger than the reduced Hessian's
+  eigenvalues (which shrink like the interval) and stopped converging from N = 400 and on
+  Hermite–Simpson. Written on the slopes, the duration enters the transition τ_{k+1} = τ_k + h·s
+  instead, and the Hessian's curvature along the slopes shrinks like h³: IPOPT's sparse
+  factorization then needs more iterations and time from N ≈ 1000 (measured in
+  docs/optimizer.md).
+
+Both reach the same optimum (tested).
 
 * :class:`StanceStage`: the foot flat on the plane (push-off, landing): q = (θ3, θ4, θ5); the fixed-
   base dynamics (inverse: H·q̈ + C·q̇ + G = τ, or forward: q̈ = H⁻¹(τ − C·q̇ − G)) at every
   collocation point; the ground constraints (N ≥ 0, |F_t| ≤ μN, the ZMP inside the sole with a
   margin, multiplied out as a·N ≤ M_toe ≤ b·N so that they stay defined as N → 0); the actuator's
-  torque–speed envelope; the torque-rate limit over each interval (exact for the torque
-  polynomial).
+  torque–speed envelope.
 * :class:`FlightStage`: the free-floating chain, Q = (x0, y0, θ1, θ3, θ4, θ5), τ on the joints only;
   toe and heel above the plane by a clearance.
 
@@ -38,8 +58,10 @@ from .mesh import Mesh
 from .scheme import Scheme
 
 #: Scales (value/scale is what the solver sees) of the stance and flight blocks.
-STANCE_SCALES = {"q": 1.0, "qd": 10.0, "qdd": 100.0, "tau": 1.0, "duration": 0.1, "peak": 1.0}
-FLIGHT_SCALES = {"q": 1.0, "qd": 5.0, "qdd": 100.0, "tau": 1.0, "duration": 0.1, "peak": 1.0,
+STANCE_SCALES = {"q": 1.0, "qd": 10.0, "qdd": 100.0, "tau": 1.0, "tau_rate": 10.0,
+                 "duration": 0.1, "peak": 1.0}
+FLIGHT_SCALES = {"q": 1.0, "qd": 5.0, "qdd": 100.0, "tau": 1.0, "tau_rate": 10.0, "duration": 0.1,
+                 "peak": 1.0,
                  "takeoff_height": 0.1}
 #: Smoothing of |τ·q̇| in the ``energy`` term [W].
 ENERGY_SMOOTHING = 0.05
@@ -92,6 +114,7 @@ class Stage:
     scheme: Scheme
     inverse: bool = True
     peak: bool = False
+    rate_bounds: bool = False        # the torque by its slopes, the rate limit as bounds (FATROP)
     offset: int = 0                  # global stage index of knot 0 (set by the transcription)
     groups: dict[str, Group] = field(default_factory=dict)
     coordinates = 3
@@ -110,10 +133,21 @@ class Stage:
 
     def control_blocks(self) -> list[Block]:
         n, s = self.coordinates, self.scales
-        blocks = [Block("qdd_end", n, s["qdd"]), Block("tau_end", 3, s["tau"])]
+        blocks = [Block("qdd_end", n, s["qdd"])]
         if self.scheme.has_midpoint:
-            blocks += [Block("qdd_mid", n, s["qdd"]), Block("tau_mid", 3, s["tau"])]
-        return blocks
+            blocks.append(Block("qdd_mid", n, s["qdd"]))
+        return blocks + [Block(name, 3, s["tau_rate"] if self.rate_bounds else s["tau"])
+                         for name in self.torque_blocks]
+
+    @property
+    def torque_blocks(self) -> tuple[str, ...]:
+        """The controls that give each interval's torque polynomial with its knot's torque: its
+        values ``tau_end`` (and ``tau_mid``) [N·m], or with ``rate_bounds`` its end slopes
+        ``tau_rate`` (or ``tau_rate_start``, ``tau_rate_end``) [N·m/s]."""
+        if self.rate_bounds:
+            return ("tau_rate_start", "tau_rate_end") if self.scheme.has_midpoint \
+                else ("tau_rate",)
+        return ("tau_end", "tau_mid") if self.scheme.has_midpoint else ("tau_end",)
 
     @property
     def knots(self) -> int:
@@ -140,6 +174,19 @@ class Stage:
             return v["tau"][:, :-1], v["tau_mid"], v["tau_end"]
         return v["tau"][:, :-1], v["tau_end"]
 
+    def _torque_points(self, v) -> None:
+        """With ``rate_bounds``, add to ``v`` the torque at each interval's end (``tau_end``) and,
+        for Hermite–Simpson, midpoint (``tau_mid``), 3 × (N−1), from the knot's torque and the end
+        slopes."""
+        if not self.rate_bounds:
+            return
+        h = self.steps(v, 3)
+        values = self.scheme.from_slopes(v["tau"][:, :-1],
+                                         tuple(v[name] for name in self.torque_blocks), h)
+        v["tau_end"] = values[-1]
+        if self.scheme.has_midpoint:
+            v["tau_mid"] = values[1]
+
     def midpoint_motion(self, v):
         """(q, q̇) at the interval midpoints (Hermite–Simpson), rows × (N−1)."""
         h = self.steps(v, self.coordinates)
@@ -156,6 +203,7 @@ class Stage:
         """Register the stage's transitions and path constraints in :attr:`groups`."""
         self.groups = {}
         v, raw = symbols.values, symbols.raw
+        self._torque_points(v)
         n = self.coordinates
         h = self.steps(v, n)
         q_next, qd_next, _ = self.scheme.integrate(v["q"][:, :-1], v["qd"][:, :-1],
@@ -168,7 +216,10 @@ class Stage:
         for name, value in following.items():
             self.add(f"transition_{name}", raw[name][:, 1:] - value / self.scales[name], 0.0, 0.0,
                      self.offset, 1.0, transition=True)
-        self._rate_constraints(v, par)
+        if self.rate_bounds:
+            self._midpoint_torque_limits(v, par)
+        else:
+            self._rate_constraints(v, par)
         self._path_constraints(v, par, p)
         if self.peak:
             slack = v["peak"]
@@ -181,8 +232,8 @@ class Stage:
                          self.offset, 1.0)
 
     def _rate_constraints(self, v, par) -> None:
-        """|τ̇| ≤ τ̇_max over each interval: the torque polynomial's end slopes (its derivative is
-        at most linear, so its extremes are at the ends), multiplied by h."""
+        """|τ̇| ≤ τ̇_max over each interval, on the torque values: the torque polynomial's end
+        slopes (its derivative is at most linear, so its extremes are at the ends), times h."""
         h = self.steps(v, 3)
         coefficients = self.scheme.coefficients(self.torque_values(v), h)
         rate = par["torque_rate_limit"] * h
@@ -192,6 +243,15 @@ class Stage:
             change = self.scheme.slope(coefficients, s) * h
             self.add(f"torque_rate_{label}_up", change - rate, -math.inf, 0.0, self.offset, 0.1)
             self.add(f"torque_rate_{label}_down", -change - rate, -math.inf, 0.0, self.offset, 0.1)
+
+    def _midpoint_torque_limits(self, v, par) -> None:
+        """|τ| ≤ τ_max at the Hermite–Simpson midpoints, with ``rate_bounds`` (the knots' torques
+        are bounded variables; the midpoint's follows from a knot's torque and the slopes)."""
+        if not self.scheme.has_midpoint:
+            return
+        limit = ca.repmat(par["torque_limit"], 1, self.knots - 1)
+        self.add("torque_mid_up", v["tau_mid"] - limit, -math.inf, 0.0, self.offset, 1.0)
+        self.add("torque_mid_down", -v["tau_mid"] - limit, -math.inf, 0.0, self.offset, 1.0)
 
     def _path_constraints(self, v, par, p) -> None:
         raise NotImplementedError
@@ -225,11 +285,17 @@ class Stage:
         t = self.mesh.times(duration)
         q, qd, qdd, tau = motion(t)
         values = {"q": q.T, "qd": qd.T, "qdd": qdd.T, "tau": tau.T,
-                  "duration": np.full((1, self.knots), duration),
-                  "qdd_end": qdd[1:].T, "tau_end": tau[1:].T}
+                  "duration": np.full((1, self.knots), duration), "qdd_end": qdd[1:].T}
+        torques = (tau[:-1].T, tau[1:].T)
         if self.scheme.has_midpoint:
             _, _, qdd_mid, tau_mid = motion((t[:-1] + t[1:]) / 2)
-            values.update({"qdd_mid": qdd_mid.T, "tau_mid": tau_mid.T})
+            values["qdd_mid"] = qdd_mid.T
+            torques = (tau[:-1].T, tau_mid.T, tau[1:].T)
+        if self.rate_bounds:
+            controls = self.scheme.end_slopes(torques, np.diff(t)[None, :])
+        else:
+            controls = (torques[-1], *torques[1:-1])                  # tau_end[, tau_mid]
+        values.update(zip(self.torque_blocks, controls, strict=True))
         for name, value in (extra or {}).items():
             values[name] = np.repeat(np.reshape(value, (-1, 1)), self.knots, axis=1)
         return values
@@ -238,11 +304,17 @@ class Stage:
         """The stage's motion between its knots, from its unpacked block values."""
         duration = float(values["duration"][0, 0])
         middle = self.scheme.has_midpoint
+        t = self.mesh.times(duration)
+        tau_mid = values.get("tau_mid")
+        if self.rate_bounds and middle:
+            tau_mid = self.scheme.from_slopes(values["tau"][:, :-1],
+                                              tuple(values[name] for name in self.torque_blocks),
+                                              np.diff(t)[None, :])[1]
         return StageInterpolant(
-            scheme=self.scheme.name, t=self.mesh.times(duration), q=values["q"].T,
+            scheme=self.scheme.name, t=t, q=values["q"].T,
             qd=values["qd"].T, qdd=values["qdd"].T, tau=values["tau"].T,
             qdd_mid=values["qdd_mid"].T if middle else None,
-            tau_mid=values["tau_mid"].T if middle else None)
+            tau_mid=tau_mid.T if middle else None)
 
 
 @dataclass(frozen=True)

@@ -7,9 +7,9 @@ each knot's transitions first. That is the structure FATROP detects; IPOPT solve
 
 Everything a sweep varies (tilt, take-off speed, μ, margin, rate limit, momentum target, actuator
 envelope, term weights, the flight's targets, the tilt scenarios' tilts and the torque limits
-they are held to) is an NLP *parameter*, and every other limit a variable bound, so one built
-NLP serves a whole sweep. What forces a rebuild is the :class:`Structure`,
-which includes each stage's mesh.
+they are held to) is an NLP *parameter* or a variable bound (every other limit; with FATROP the
+torque-rate limit too, see :mod:`jumpopt.ocp.stages`), so one built NLP serves a whole sweep.
+What forces a rebuild is the :class:`Structure`, which includes each stage's mesh.
 """
 
 from __future__ import annotations
@@ -127,7 +127,8 @@ class Transcription:
         offset = 0
         for name, fractions in zip(s.phases, s.meshes, strict=True):
             common = dict(name=name, model=self.model, mesh=Mesh(fractions), scheme=scheme,
-                          inverse=s.dynamics == "inverse", peak=peak, offset=offset)
+                          inverse=s.dynamics == "inverse", peak=peak, offset=offset,
+                          rate_bounds=s.solver == "fatrop")
             if name == "flight":
                 stage = FlightStage(**common)
             else:
@@ -222,13 +223,15 @@ class Transcription:
 
 def variable_bounds(transcription: Transcription, problem: JumpProblem, start: np.ndarray,
                     crouch: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-    """Bounds of the decision vector: joint limits; each stage's duration; at rest in the start
+    """Bounds of the decision vector: joint limits; the torque-rate limit on the torque
+    polynomials' slopes (when they are the controls); each stage's duration; at rest in the start
     posture; the take-off hip angle; at rest in the crouch at the end of a landing."""
     links = problem.robot.links
     q_low = np.array([link.limits.position[0] for link in links])
     q_high = np.array([link.limits.position[1] for link in links])
     speed = np.array([link.limits.velocity for link in links])
     torque = np.array([link.limits.torque for link in links])
+    rate = np.full(3, problem.collocation.torque_rate_limit)
     durations = {"pushoff": problem.collocation.duration, "flight": problem.flight.duration,
                  "landing": problem.landing.duration}
     lower: dict[str, dict[str, np.ndarray]] = {}
@@ -239,6 +242,7 @@ def variable_bounds(transcription: Transcription, problem: JumpProblem, start: n
                   "qd": (np.concatenate([-free, -speed]), np.concatenate([free, speed])),
                   "tau": (-torque, torque), "peak": (np.zeros(3), np.full(3, math.inf))}
         limits["tau_end"] = limits["tau_mid"] = limits["tau"]
+        limits["tau_rate"] = limits["tau_rate_start"] = limits["tau_rate_end"] = (-rate, rate)
         bound = durations[stage.name]
         limits["duration"] = (np.array([bound.min]), np.array([bound.max]))
         low, high = {}, {}
