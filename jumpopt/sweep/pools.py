@@ -13,6 +13,7 @@ import multiprocessing
 import os
 import re
 import socket
+import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -28,13 +29,22 @@ _SCHEDULER_ADDRESS = re.compile(r"^(?P<scheme>tcp|tls)://(?P<host>\[[0-9A-Fa-f:.
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
+#: How long [s] a dead worker process may leave its pool's futures pending before
+#: :func:`_unsticker` breaks the pool (the executor notices a death within milliseconds, unless
+#: the worker died while sending its result).
+STUCK_AFTER = 3.0
+
+
 @dataclass(frozen=True)
 class WorkerPool:
     """A place to run tasks: ``submit(fn, arg)`` returns a concurrent future; ``capacity`` is the
-    number of tasks that run at once."""
+    number of tasks that run at once; ``watch()``, called by the sweep loop whenever no task has
+    finished for a second, breaks a pool that a dead worker has left stuck (its pending futures
+    then raise :class:`concurrent.futures.process.BrokenProcessPool`)."""
 
     submit: Callable[..., concurrent.futures.Future]
     capacity: int
+    watch: Callable[[], None] = lambda: None
 
 
 @contextlib.contextmanager
@@ -60,7 +70,42 @@ def process_pool(workers: int) -> Iterator[WorkerPool]:
     each single-threaded (:func:`single_threaded_children`)."""
     with single_threaded_children(), concurrent.futures.ProcessPoolExecutor(
             max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        yield WorkerPool(submit=pool.submit, capacity=workers)
+        yield WorkerPool(submit=pool.submit, capacity=workers, watch=_unsticker(pool))
+
+
+def _unsticker(pool: concurrent.futures.ProcessPoolExecutor) -> Callable[[], None]:
+    """The ``watch`` of a process pool.
+
+    A worker killed (by the OOM killer, a signal) while it sends its result leaves a partial
+    message in the result pipe: the executor's thread then waits for the rest of it for ever, the
+    pool never breaks, and its other workers block on the pipe's lock the dead one held. Once a
+    worker has been dead for :data:`STUCK_AFTER` seconds, this kills the others and closes the
+    parent's end of the pipe, so the waiting read ends (end of file) and the executor breaks the
+    pool as it does for any death; the sweep then retries the lost tasks in a new pool. (It reads
+    two private attributes of :class:`~concurrent.futures.ProcessPoolExecutor`; where they are
+    missing it does nothing.)
+    """
+    first_seen: list[float] = []
+
+    def watch() -> None:
+        processes = list((getattr(pool, "_processes", None) or {}).values())
+        if not any(process.exitcode is not None for process in processes):
+            first_seen.clear()
+            return
+        if not first_seen:
+            first_seen.append(time.monotonic())
+        if time.monotonic() - first_seen[0] < STUCK_AFTER:
+            return
+        for process in processes:
+            if process.exitcode is None:
+                process.kill()
+        for process in processes:
+            process.join(STUCK_AFTER)
+        writer = getattr(getattr(pool, "_result_queue", None), "_writer", None)
+        if writer is not None:
+            writer.close()
+
+    return watch
 
 
 @contextlib.contextmanager

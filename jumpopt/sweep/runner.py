@@ -368,6 +368,18 @@ def _drive(sweep: Sweep, store: SweepStore, scheduler: ContinuationScheduler, po
                     raise save.exception()
 
 
+def _finished(running: dict[concurrent.futures.Future, Any],
+              pool: WorkerPool) -> set[concurrent.futures.Future]:
+    """Wait until some of ``running`` have finished, calling ``pool.watch()`` every second
+    meanwhile (see :class:`~jumpopt.sweep.pools.WorkerPool`)."""
+    while True:
+        finished, _ = concurrent.futures.wait(running, timeout=1.0,
+                                              return_when=concurrent.futures.FIRST_COMPLETED)
+        if finished:
+            return finished
+        pool.watch()
+
+
 def _dispatch(sweep: Sweep, store: SweepStore, scheduler: ContinuationScheduler,
               pool: WorkerPool, warm_start: bool, bar: Any, failures: int,
               writers: concurrent.futures.Executor, saves: list[concurrent.futures.Future]) -> int:
@@ -391,7 +403,7 @@ def _dispatch(sweep: Sweep, store: SweepStore, scheduler: ContinuationScheduler,
         fill()
         if not running:
             return failures
-        finished, _ = concurrent.futures.wait(running, return_when=concurrent.futures.FIRST_COMPLETED)
+        finished = _finished(running, pool)
         arrived, lost = [], []
         for future in finished:
             key, warm = running.pop(future)
