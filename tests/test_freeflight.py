@@ -97,7 +97,8 @@ def test_the_vectorized_flight_equals_a_stepwise_rk4():
         return y + h / 6 * (k1 + 2 * k2 + 2 * k3 + derivative(t + h, y + h * k3))
 
     def lowest(t, y):
-        return float(np.min(floating.plane_heights(np.concatenate([y[:3], joints(t)[0]]), phi)))
+        heights = floating.plane_heights(np.concatenate([y[:3], joints(t)[0]]), phi)
+        return float(np.asarray(heights).min())
 
     flown = fly(model, phi, result.trajectory.q[-1], result.trajectory.qd[-1], "eq39", paper)
     step = 5e-4
