@@ -86,7 +86,7 @@ class SolveOutcome:
     status: str
     success: bool
     stats: dict[str, Any]
-    evaluation: str = "graph"          # how the NLP was evaluated: see :mod:`jumpopt.solvercache`
+    evaluation: str                   # graph, expanded or compiled: see :mod:`jumpopt.solvercache`
 
 
 @dataclass(frozen=True)
