@@ -66,8 +66,8 @@ FATROP_WARM_START_OPTIONS = {"mu_init": 1e-6, "bound_push": 1e-9, "bound_frac": 
 #: expanded SX (see :mod:`jumpopt.solvercache`). Loading the expanded functions costs about what
 #: four warm solves save on them (case 03, N = 50, warm re-solves 0.5° apart, 3 iterations: 0.17 s
 #: of evaluations on the graph against 0.06 s expanded; loading 0.45 s), so a process that solves
-#: a structure once or a few times (``jumpopt solve``, a whole jump's rounds) never expands it,
-#: and a sweep worker expands it for the rest of its points.
+#: a structure once or a few times (``jumpopt solve``, a whole jump's rounds) never expands it.
+#: A sweep's sessions are reproducible and expand from the first solve (see ``CollocationPlanner``).
 GRAPH_SOLVES = 4
 #: Statuses CasADi reports for a converged IPOPT or FATROP solve.
 _CONVERGED = {"Solve_Succeeded", "Solved_To_Acceptable_Level", "Success"}
@@ -105,7 +105,11 @@ class Attempt:
 class CollocationPlanner:
     """A planner session for ``method: collocation`` (see :class:`jumpopt.planners.Planner`)."""
 
-    def __init__(self) -> None:
+    def __init__(self, reproducible: bool = False) -> None:
+        """``reproducible``: evaluate every solve the same way (expanded), so that a result does
+        not depend on what this session solved before; a sweep's workers, which take its points in
+        any order, need it (the graph and the expanded SX agree to rounding, not bit for bit)."""
+        self._reproducible = reproducible
         self._nlps: dict[Structure, Transcription] = {}
         self._solvers: dict[tuple[Structure, str, str], ca.Function] = {}
         self._solves: dict[Structure, int] = {}
@@ -124,10 +128,13 @@ class CollocationPlanner:
 
     def evaluation(self, problem: JumpProblem, structure: Structure) -> str:
         """How the next solve of ``structure`` evaluates the NLP (see :mod:`jumpopt.solvercache`):
-        compiled with ``collocation.jit``; else the MX graph for the first
-        :data:`GRAPH_SOLVES` solves of a structure in this session, then the expanded SX."""
+        compiled with ``collocation.jit``; else, in a reproducible session, the expanded SX;
+        else the MX graph for the first :data:`GRAPH_SOLVES` solves of a structure in this
+        session, then the expanded SX."""
         if problem.collocation.jit:
             return "compiled"
+        if self._reproducible:
+            return "expanded"
         return "graph" if self._solves.get(structure, 0) < GRAPH_SOLVES else "expanded"
 
     def _solver(self, problem: JumpProblem, nlp: Transcription, warm: bool) -> ca.Function:

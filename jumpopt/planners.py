@@ -40,27 +40,33 @@ class FunctionPlanner:
         return self._function(problem)
 
 
-def _collocation_planner() -> Planner:
+def _collocation_planner(reproducible: bool) -> Planner:
     from .optimizer import CollocationPlanner  # imported on demand: builds NLPs
 
-    return CollocationPlanner()
+    return CollocationPlanner(reproducible)
 
 
-#: Planner factories by method name.
-PLANNERS: dict[str, Callable[[], Planner]] = {
-    "heuristic": lambda: FunctionPlanner(plan_heuristic),
+#: Planner factories by method name; the argument asks for a reproducible session (see
+#: :func:`make_planner`).
+PLANNERS: dict[str, Callable[[bool], Planner]] = {
+    "heuristic": lambda reproducible: FunctionPlanner(plan_heuristic),
     "collocation": _collocation_planner,
 }
 
 
-def make_planner(method: str) -> Planner:
-    """A new planner session for ``method``; unknown names list the valid ones."""
+def make_planner(method: str, reproducible: bool = False) -> Planner:
+    """A new planner session for ``method``; unknown names list the valid ones.
+
+    ``reproducible``: each result depends only on its problem and warm start, never on what the
+    session solved before (a sweep's workers take its points in any order). The collocation
+    planner then always evaluates the expanded SX instead of the MX graph for its first solves:
+    the two agree to rounding, not bit for bit."""
     try:
         factory = PLANNERS[method]
     except KeyError:
         raise ProblemError(f"method: unknown planner {method!r}; valid methods are "
                            f"{sorted(PLANNERS)}") from None
-    return factory()
+    return factory(reproducible)
 
 
 def solve(problem: JumpProblem | str | Path) -> PlanResult:

@@ -435,6 +435,13 @@ def test_dask_cluster_run_equals_the_process_pool_run(tmp_path, local_run):
             assert np.array_equal(dask_result.trajectory.columns()[name], column), name
 
 
+def test_every_optimized_point_is_evaluated_the_same_way_whichever_worker_solved_it(local_run):
+    # the MX graph and the expanded SX agree to rounding only, so a worker session that switched
+    # from one to the other after some points would make a point's digits depend on scheduling
+    optimized = [row for row in table(local_run[2]) if row["variant"] == "optimized"]
+    assert optimized and {row["solver.evaluation"] for row in optimized} == {"expanded"}
+
+
 def test_table_report_and_figures(local_run):
     sweep, result, out = local_run
     rows = table(out)

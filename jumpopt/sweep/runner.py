@@ -55,8 +55,10 @@ TaskKey = tuple[str, int]
 # -- in the worker ------------------------------------------------------------------------------
 @functools.cache
 def planner_session(method: str) -> Planner:
-    """This process's planner session for ``method``, built on first use and then reused."""
-    return make_planner(method)
+    """This process's planner session for ``method``, built on first use and then reused; it is
+    reproducible (:func:`~jumpopt.planners.make_planner`), so a point's result does not depend on
+    which worker solved it or in what order."""
+    return make_planner(method, reproducible=True)
 
 
 def limit_usage(result: PlanResult) -> dict[str, float | None]:
