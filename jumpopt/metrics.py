@@ -397,7 +397,11 @@ def _force_crossings(model: LegModel, phi: float, motion: Motion, dense: Traject
     """Instants where the motion's normal force crosses ``force`` [N]: for each dense interval
     whose ends lie on both sides, a bracketing root search (Illinois regula falsi: the bracket
     shrinks to 1e-12 of the interval in a few steps on the smooth N(t)), returning the bracket's
-    end on the side N ≥ ``force``."""
+    end on the side N ≥ ``force``.
+
+    A trial never lies closer to a bracket end than the tolerance (Brent's minimal step): a secant
+    step that lands next to the root rounds onto the end itself, and bisecting from there took 24
+    evaluations on an optimized push-off where the minimal step takes 5."""
     loaded = dense.grf_normal >= force
     change = np.flatnonzero(loaded[1:] != loaded[:-1])
     if change.size == 0:
@@ -407,14 +411,17 @@ def _force_crossings(model: LegModel, phi: float, motion: Motion, dense: Traject
     f_in = np.where(loaded[change], dense.grf_normal[change], dense.grf_normal[change + 1]) - force
     f_out = np.where(loaded[change], dense.grf_normal[change + 1],
                      dense.grf_normal[change]) - force
-    tolerance = 1e-12 * np.abs(outside - inside)
+    tolerance = np.maximum(1e-12 * np.abs(outside - inside), 4.0 * np.spacing(np.abs(outside)))
     side = np.zeros(change.size)           # which end stayed twice in a row (Illinois halving)
     for _ in range(iterations):
         if np.all(np.abs(outside - inside) <= tolerance):
             break
+        low, high = np.minimum(inside, outside), np.maximum(inside, outside)
         trial = outside - f_out * (outside - inside) / (f_out - f_in)
-        trial = np.where(np.isfinite(trial) & (np.minimum(inside, outside) < trial)
-                         & (trial < np.maximum(inside, outside)), trial, 0.5 * (inside + outside))
+        trial = np.where(np.isfinite(trial) & (low <= trial) & (trial <= high), trial,
+                         0.5 * (inside + outside))
+        step = np.minimum(tolerance, 0.25 * (high - low))      # strictly inside, by > 1 ulp
+        trial = np.minimum(np.maximum(trial, low + step), high - step)
         value = evaluate_samples(model, phi, trial, *motion(trial)).grf_normal - force
         above = value >= 0.0
         f_out = np.where(above & (side > 0), 0.5 * f_out, f_out)

@@ -7,11 +7,14 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from conftest import make_problem
 from jumpopt.heuristic import HeuristicPlan, plan_heuristic
 from jumpopt.judge import judge
 from jumpopt.metrics import (
+    _force_crossings,
     dense_instants,
     evaluate_dense,
     evaluate_samples,
@@ -124,6 +127,34 @@ def test_the_dense_motion_holds_the_grid_and_the_force_crossings_in_time_order(m
         assert np.array_equal(getattr(dense, name)[rows], getattr(alone, name))
     threshold = result.problem.metrics.zmp_force_threshold * model.total_mass * model.gravity
     assert np.all(dense.grf_normal[rows] >= threshold)           # the loaded side of each one
+
+
+@settings(max_examples=25, deadline=None)
+@given(tilt=st.floats(-0.17, 0.17), speed=st.floats(0.3, 1.2), samples=st.sampled_from([30, 201, 2003]))
+def test_the_force_crossing_is_found_in_a_few_evaluations_on_its_loaded_side(model, tilt, speed,
+                                                                            samples):
+    """The root search on N(t) − threshold ends within its tolerance of the root, on the side
+    N ≥ threshold, in at most 8 evaluations of the motion (a secant step that rounded onto a
+    bracket end used to fall back to bisection: 24 evaluations on an optimized push-off)."""
+    problem = make_problem(tilt=tilt, takeoff_velocity=speed)
+    plan = HeuristicPlan.build(problem)
+    t = np.linspace(0.0, plan.takeoff_time, samples)
+    trajectory = evaluate_samples(model, tilt, t, *plan.states(t))
+    calls = []
+
+    def motion(instants):
+        calls.append(len(instants))
+        return plan.states(instants)
+
+    threshold = problem.metrics.zmp_force_threshold * model.total_mass * model.gravity
+    found = _force_crossings(model, tilt, motion, trajectory, threshold)
+    assert found.size >= 1 and len(calls) <= 8
+    loaded = evaluate_samples(model, tilt, found, *plan.states(found)).grf_normal
+    assert np.all(loaded >= threshold)
+    step = 1e-9 * (t[1] - t[0])          # a billionth of an interval further: unloaded on one side
+    around = [evaluate_samples(model, tilt, found + d, *plan.states(found + d)).grf_normal
+              for d in (-step, step)]
+    assert np.all(np.minimum(*around) < threshold)
 
 
 def test_a_zmp_excursion_between_knots_is_flagged(model):
