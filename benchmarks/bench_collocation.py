@@ -4,7 +4,9 @@ For N = 25, 50, 100 knots and φ ∈ {−π/18, 0, π/18} (the paper's case with
 build time (NLP and solver construction), cold-solve median, warm re-solve median at φ + 1°
 (primal-dual warm start from the solution at φ), IPOPT iterations and the share of the solve spent
 in function evaluations; interpreted (expanded SX) against compiled (JIT, cache warm) evaluation;
-forward against inverse dynamics; trapezoidal against Hermite–Simpson at N = 50.
+forward against inverse dynamics; trapezoidal against Hermite–Simpson at N = 50. Every solve
+evaluates the expanded SX (a sweep's evaluation; a one-shot ``jumpopt solve`` evaluates the MX
+graph, timed as a process by ``bench_process.py``).
 
 Times are wall-clock medians of repeats in this process (the IPOPT time as CasADi reports it, and
 the whole planner call including the initial guess and the dense re-evaluation). Run on an idle
@@ -75,7 +77,7 @@ def main() -> None:
     args = parser.parse_args()
     print("jumpopt collocation benchmark: medians of", args.repeats, "repeats; IPOPT time (whole "
           "planner call in parentheses)")
-    planner = CollocationPlanner()
+    planner = CollocationPlanner("expanded")   # every repeat on the same evaluation
     print("\n-- trapezoidal, inverse dynamics, interpreted (default) --")
     for knots in (25, 50, 100):
         for tilt in TILTS:

@@ -33,7 +33,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
-    planner = CollocationPlanner()
+    planner = CollocationPlanner("expanded")   # every repeat on the same evaluation
     report = {}
     print(f"mesh refinement against a single solve: medians of {args.repeats} interleaved repeats")
     for label, overrides in PLANS.items():

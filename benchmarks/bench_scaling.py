@@ -3,7 +3,7 @@ beside IPOPT's default, as ratios to IPOPT with MUMPS' default ordering at the s
 
 For case 03 (``problems/optimized/case03.yaml``: trapezoidal, inverse dynamics) at each N, every
 configuration's solver is built first (one set of derivative functions for all IPOPT orderings),
-then the cold solves run interleaved; each figure is the median solver time (``t_wall_total``,
+then the cold solves run interleaved, every one on the expanded SX (the build is not timed); each figure is the median solver time (``t_wall_total``,
 IPOPT or FATROP) with its iterations and objective. Every configuration must reach the reference's
 objective (printed as the relative difference). ``--warm`` adds, per solver, the iterations of a
 warm re-solve 1° away from the first solution.
@@ -51,7 +51,7 @@ def configurations(knots: int, only: list[str] | None = None) -> dict[str, objec
 
 def measure(knots: int, repeats: int, only: list[str] | None = None,
             warm: bool = False) -> dict[str, dict[str, float]]:
-    planner = CollocationPlanner()
+    planner = CollocationPlanner("expanded")   # every repeat on the same evaluation
     problems = configurations(knots, only)
     for problem in problems.values():
         planner.prepare(problem)

@@ -131,15 +131,17 @@ def ankle_angle_for_com_y(model: LegModel, phi: float, hip: float, com_y: float)
 
 
 def solve_inverse_kinematics(model: LegModel, phi: float, heights: np.ndarray, com_y: float,
-                             start: np.ndarray, end: np.ndarray) -> np.ndarray:
+                             start: np.ndarray, end: np.ndarray,
+                             span: tuple[float, float] | None = None) -> np.ndarray:
     """Reduced coordinates r = (θ3, θ5), shape (n, 2), putting the CoM at (heights[i], com_y).
 
-    Vectorized Newton iteration from a guess interpolated between the ``start`` and ``end``
-    postures (r at the first and the last height). Raises :class:`PostureError` where it fails.
+    Vectorized Newton iteration from a guess interpolated linearly in height between the
+    ``start`` and ``end`` postures, which put the CoM at the heights ``span`` [m] (default: the
+    first and the last of ``heights``). Raises :class:`PostureError` where it fails.
     """
     count = heights.shape[0]
-    span = heights[-1] - heights[0]
-    fraction = (heights - heights[0]) / span if span != 0 else np.zeros(count)
+    low, high = (heights[0], heights[-1]) if span is None else span
+    fraction = (heights - low) / (high - low) if high != low else np.zeros(count)
     r = start[None, :] + fraction[:, None] * (end - start)[None, :]
     targets = np.vstack([heights, np.full(count, com_y)])
     newton = _reduced(model).newton
@@ -208,10 +210,15 @@ class HeuristicPlan:
     def takeoff_time(self) -> float:
         return self.law.takeoff_time
 
+    @property
+    def heights(self) -> tuple[float, float]:
+        """The CoM heights [m] of the ``start`` and ``end`` postures (at t0 and t_to)."""
+        return self.law.start_height, float(self.law.height(np.array([self.law.takeoff_time]))[0])
+
     def joint_angles(self, t: np.ndarray) -> np.ndarray:
         """q (n, 3) at times ``t`` (n,) by inverse kinematics of the CoM path."""
         r = solve_inverse_kinematics(self.model, self.phi, self.law.height(t), self.com_y,
-                                     self.start, self.end)
+                                     self.start, self.end, self.heights)
         return r @ _REDUCED_TO_JOINTS.T
 
     def states(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -105,11 +105,15 @@ class Attempt:
 class CollocationPlanner:
     """A planner session for ``method: collocation`` (see :class:`jumpopt.planners.Planner`)."""
 
-    def __init__(self, reproducible: bool = False) -> None:
-        """``reproducible``: evaluate every solve the same way (expanded), so that a result does
-        not depend on what this session solved before; a sweep's workers, which take its points in
-        any order, need it (the graph and the expanded SX agree to rounding, not bit for bit)."""
-        self._reproducible = reproducible
+    def __init__(self, evaluation: str | None = None) -> None:
+        """``evaluation``: ``graph`` or ``expanded`` for every solve (``collocation.jit`` aside),
+        so that a result does not depend on what this session solved before (a sweep's workers,
+        which take its points in any order, use ``expanded``: the graph and the expanded SX agree
+        to rounding, not bit for bit); None: the graph for a structure's first
+        :data:`GRAPH_SOLVES` solves, then expanded."""
+        if evaluation not in (None, "graph", "expanded"):
+            raise ValueError(f"evaluation: {evaluation!r} is not graph, expanded or None")
+        self._evaluation = evaluation
         self._nlps: dict[Structure, Transcription] = {}
         self._solvers: dict[tuple[Structure, str, str], ca.Function] = {}
         self._solves: dict[Structure, int] = {}
@@ -128,13 +132,13 @@ class CollocationPlanner:
 
     def evaluation(self, problem: JumpProblem, structure: Structure) -> str:
         """How the next solve of ``structure`` evaluates the NLP (see :mod:`jumpopt.solvercache`):
-        compiled with ``collocation.jit``; else, in a reproducible session, the expanded SX;
+        compiled with ``collocation.jit``; else the session's fixed evaluation if it has one;
         else the MX graph for the first :data:`GRAPH_SOLVES` solves of a structure in this
         session, then the expanded SX."""
         if problem.collocation.jit:
             return "compiled"
-        if self._reproducible:
-            return "expanded"
+        if self._evaluation is not None:
+            return self._evaluation
         return "graph" if self._solves.get(structure, 0) < GRAPH_SOLVES else "expanded"
 
     def _solver(self, problem: JumpProblem, nlp: Transcription, warm: bool) -> ca.Function:

@@ -43,7 +43,7 @@ class FunctionPlanner:
 def _collocation_planner(reproducible: bool) -> Planner:
     from .optimizer import CollocationPlanner  # imported on demand: builds NLPs
 
-    return CollocationPlanner(reproducible)
+    return CollocationPlanner("expanded" if reproducible else None)
 
 
 #: Planner factories by method name; the argument asks for a reproducible session (see

@@ -270,6 +270,11 @@ def test_a_session_evaluates_the_graph_first_and_expands_after_graph_solves(
     assert results[0].solver["iterations"] == reference.solver["iterations"]
 
 
+def test_a_session_with_an_unknown_fixed_evaluation_is_refused():
+    with pytest.raises(ValueError, match="evaluation: 'compiled' is not graph, expanded or None"):
+        CollocationPlanner("compiled")
+
+
 def test_graph_solvers_of_one_structure_share_one_set_of_derivatives(cache, builds):
     planner = CollocationPlanner()
     cold = planner.solve(problem())
