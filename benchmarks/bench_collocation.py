@@ -1,4 +1,4 @@
-"""Benchmark of the collocation optimizer (issue 3): build, cold solve, warm re-solve.
+"""Benchmark of the collocation optimizer: build, cold solve, warm re-solve.
 
 For N = 25, 50, 100 knots and φ ∈ {−π/18, 0, π/18} (the paper's case without y_CoM adjustment):
 build time (NLP and solver construction), cold-solve median, warm re-solve median at φ + 1°
@@ -10,16 +10,20 @@ graph, timed as a process by ``bench_process.py``).
 
 Times are wall-clock medians of repeats in this process (the IPOPT time as CasADi reports it, and
 the whole planner call including the initial guess and the dense re-evaluation). Run on an idle
-machine: ``python benchmarks/bench_collocation.py [--repeats 7] [--no-jit]``.
+machine: ``python benchmarks/bench_collocation.py [--repeats 7] [--no-jit]``. Each row gives its
+cold and warm IPOPT times as ratios to the reference row (N = 50, φ = 0, default settings,
+measured first in the same process); the machine and its load are printed.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import statistics
 import time
 
+from bench_process import machine
 from jumpopt.optimizer import CollocationPlanner
 from jumpopt.problem import with_overrides
 from jumpopt.reproduce import case_problem
@@ -62,8 +66,11 @@ def measure(planner: CollocationPlanner, knots: int, tilt: float, repeats: int, 
     }
 
 
-def row(label: str, figures: dict) -> str:
-    return (f"{label:<38} build {figures['build'] * 1e3:7.0f} ms | cold {figures['cold'] * 1e3:6.1f} ms"
+def row(label: str, figures: dict, reference: dict) -> str:
+    """One configuration's figures; ``x ref``: its cold and warm IPOPT times as ratios to the
+    reference configuration's cold time (N = 50, φ = 0, default settings, measured first)."""
+    ratios = f"x ref {figures['cold'] / reference['cold']:5.2f} / {figures['warm'] / reference['cold']:5.2f}"
+    return (f"{label:<38} {ratios} | build {figures['build'] * 1e3:7.0f} ms | cold {figures['cold'] * 1e3:6.1f} ms"
             f" ({figures['cold_iterations']:3d} it, call {figures['cold_call'] * 1e3:6.1f} ms)"
             f" | warm {figures['warm'] * 1e3:6.1f} ms ({figures['warm_iterations']:2d} it, call "
             f"{figures['warm_call'] * 1e3:6.1f} ms) | eval share {figures['evaluation_share']:4.0%}"
@@ -76,30 +83,33 @@ def main() -> None:
     parser.add_argument("--no-jit", action="store_true", help="skip the compiled runs")
     args = parser.parse_args()
     print("jumpopt collocation benchmark: medians of", args.repeats, "repeats; IPOPT time (whole "
-          "planner call in parentheses)")
+          "planner call in parentheses); machine", machine())
     planner = CollocationPlanner("expanded")   # every repeat on the same evaluation
+    reference = measure(planner, 50, 0.0, args.repeats)
+    print(row("reference: N= 50 phi= +0.0 deg", reference, reference))
     print("\n-- trapezoidal, inverse dynamics, interpreted (default) --")
     for knots in (25, 50, 100):
         for tilt in TILTS:
             print(row(f"N={knots:3d} phi={math.degrees(tilt):+5.1f} deg", measure(
-                planner, knots, tilt, args.repeats)))
+                planner, knots, tilt, args.repeats), reference))
     print("\n-- dynamics form and scheme, phi = 0 --")
     for knots in (25, 50, 100):
         print(row(f"N={knots:3d} forward dynamics", measure(
-            planner, knots, 0.0, args.repeats, dynamics="forward")))
+            planner, knots, 0.0, args.repeats, dynamics="forward"), reference))
     print(row("N= 50 Hermite-Simpson, inverse", measure(
-        planner, 50, 0.0, args.repeats, scheme="hermite_simpson")))
+        planner, 50, 0.0, args.repeats, scheme="hermite_simpson"), reference))
     if not args.no_jit:
         print("\n-- compiled evaluation (JIT; the first build compiles, later runs load the cache) --")
         for knots in (25, 50, 100):
             print(row(f"N={knots:3d} phi=+0.0 deg, JIT", measure(
-                planner, knots, 0.0, args.repeats, jit=True)))
+                planner, knots, 0.0, args.repeats, jit=True), reference))
     print("\n-- FATROP --")
     try:
         print(row("N= 50 phi=+0.0 deg, FATROP", measure(planner, 50, 0.0, args.repeats,
-                                                         solver="fatrop")))
+                                                         solver="fatrop"), reference))
     except Exception as exc:   # reported, not hidden: FATROP needs a stage-wise NLP
         print(f"FATROP not measured: {exc}")
+    print("load average after:", [round(x, 2) for x in os.getloadavg()])
 
 
 if __name__ == "__main__":
