@@ -115,7 +115,7 @@ class CollocationPlanner:
             raise ValueError(f"evaluation: {evaluation!r} is not graph, expanded or None")
         self._evaluation = evaluation
         self._nlps: dict[Structure, Transcription] = {}
-        self._solvers: dict[tuple[Structure, str, str], ca.Function] = {}
+        self._solvers: dict[tuple[Structure, str, str], tuple[ca.Function, str]] = {}
         self._solves: dict[Structure, int] = {}
 
     # -- building ------------------------------------------------------------------------------
@@ -141,7 +141,10 @@ class CollocationPlanner:
             return self._evaluation
         return "graph" if self._solves.get(structure, 0) < GRAPH_SOLVES else "expanded"
 
-    def _solver(self, problem: JumpProblem, nlp: Transcription, warm: bool) -> ca.Function:
+    def _solver(self, problem: JumpProblem, nlp: Transcription,
+                warm: bool) -> tuple[ca.Function, str]:
+        """The solver of ``nlp``'s next solve and the evaluation it uses (``expanded`` where a
+        compiled one fell back: no C compiler)."""
         settings = problem.collocation
         options = _solver_options(problem, warm)
         evaluation = self.evaluation(problem, nlp.structure)
@@ -149,8 +152,8 @@ class CollocationPlanner:
         if key not in self._solvers:
             extra = ({"structure_detection": "auto", "equality": nlp.equality}
                      if settings.solver == "fatrop" else None)
-            self._solvers[key] = solvercache.solver(nlp.structure.key(), nlp.nlp(), settings.solver,
-                                                    options, extra, evaluation)
+            self._solvers[key] = solvercache.solver_and_evaluation(
+                nlp.structure.key(), nlp.nlp(), settings.solver, options, extra, evaluation)
         return self._solvers[key]
 
     # -- solving -------------------------------------------------------------------------------
@@ -256,8 +259,7 @@ class CollocationPlanner:
         return heuristic_pushoff(plan)
 
     def _run(self, problem, nlp, x0, duals, params, lbx, ubx) -> SolveOutcome:
-        evaluation = self.evaluation(problem, nlp.structure)
-        solver = self._solver(problem, nlp, warm=duals is not None)
+        solver, evaluation = self._solver(problem, nlp, warm=duals is not None)
         self._solves[nlp.structure] = self._solves.get(nlp.structure, 0) + 1
         arguments = {"x0": x0, "p": params, "lbx": lbx, "ubx": ubx, "lbg": nlp.lbg, "ubg": nlp.ubg}
         if duals is not None:

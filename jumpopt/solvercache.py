@@ -109,8 +109,17 @@ def solver(structure: str, nlp: dict[str, ca.MX], plugin: str, options: dict[str
     be the same NLP); ``structure_options`` are solver options that follow from the NLP itself
     (FATROP's ``structure_detection`` and ``equality``) and take part in the entry;
     ``evaluation`` is one of :data:`EVALUATIONS` (``compiled`` falls back, with a warning, to
-    ``expanded`` when no C compiler works).
+    ``expanded`` when no C compiler works: :func:`solver_and_evaluation` says which was used).
     """
+    return solver_and_evaluation(structure, nlp, plugin, options, structure_options,
+                                 evaluation)[0]
+
+
+def solver_and_evaluation(structure: str, nlp: dict[str, ca.MX], plugin: str,
+                          options: dict[str, Any], structure_options: dict[str, Any] | None = None,
+                          evaluation: str = "expanded") -> tuple[ca.Function, str]:
+    """:func:`solver` and the evaluation it uses: ``evaluation``, or ``expanded`` where a
+    ``compiled`` one fell back."""
     if evaluation not in EVALUATIONS:
         raise ValueError(f"evaluation {evaluation!r} is not one of {EVALUATIONS}")
     structure_options = structure_options or {}
@@ -118,17 +127,17 @@ def solver(structure: str, nlp: dict[str, ca.MX], plugin: str, options: dict[str
         options = {**options, **CHEAP_OPTIONS}
     if evaluation == "compiled":
         try:
-            return _compiled(structure, nlp, plugin, {**options, **structure_options})
+            return _compiled(structure, nlp, plugin, {**options, **structure_options}), evaluation
         except CompilerUnavailable as exc:
-            warnings.warn(f"{exc}; using interpreted evaluation", stacklevel=3)
+            warnings.warn(f"{exc}; using interpreted evaluation", stacklevel=4)
     if evaluation == "graph":
-        return _graph_solver(structure, nlp, plugin, options, structure_options)
+        return _graph_solver(structure, nlp, plugin, options, structure_options), evaluation
     if plugin == "ipopt" and not structure_options:
         functions = _ipopt_functions(entry_key(structure, plugin, False), nlp, options)
         nlp_function, *derivatives = functions
         shared = dict(zip(_DERIVATIVES, derivatives, strict=True))
-        return ca.nlpsol("collocation", plugin, nlp_function, {**options, **shared})
-    return _whole_solver(structure, nlp, plugin, {**options, **structure_options})
+        return ca.nlpsol("collocation", plugin, nlp_function, {**options, **shared}), "expanded"
+    return _whole_solver(structure, nlp, plugin, {**options, **structure_options}), "expanded"
 
 
 def functions(structure: str, names: tuple[str, ...],

@@ -182,7 +182,7 @@ def test_interpreted_fallback_without_a_compiler(planner, flat, monkeypatch, tmp
     monkeypatch.setenv(jit.CACHE_VARIABLE, str(tmp_path))
     with pytest.warns(UserWarning, match="no C compiler found"):
         result = CollocationPlanner().solve(optimized(3, **{"collocation.jit": True}))
-    assert result.success
+    assert result.success and result.solver["evaluation"] == "expanded"   # not "compiled"
     assert result.solver["objective"] == pytest.approx(flat.solver["objective"], rel=1e-8)
 
 

@@ -94,7 +94,7 @@ def test_cold_and_warm_solvers_share_one_set_of_derivatives(cache, builds, expan
     warm = planner.solve(with_overrides(problem(), {"tilt": "1 deg"}), warm_start=cold)
     assert warm.success and warm.solver["warm_start"]
     assert len(builds) == 1
-    functions = {hash(planner._solver(problem(), planner.nlp(problem()), start)
+    functions = {hash(planner._solver(problem(), planner.nlp(problem()), start)[0]
                       .get_function("nlp_hess_l"))
                  for start in (False, True)}
     assert len(functions) == 1
@@ -282,7 +282,7 @@ def test_graph_solvers_of_one_structure_share_one_set_of_derivatives(cache, buil
     assert cold.solver["evaluation"] == warm.solver["evaluation"] == "graph"
     assert warm.success and warm.solver["warm_start"] and not builds
     assert not list(cache.glob("*.json"))             # nothing stored
-    functions = {hash(planner._solver(problem(), planner.nlp(problem()), start)
+    functions = {hash(planner._solver(problem(), planner.nlp(problem()), start)[0]
                       .get_function("nlp_hess_l"))
                  for start in (False, True)}
     assert len(functions) == 1
