@@ -24,6 +24,7 @@ import statistics
 import time
 
 from bench_process import machine
+
 from jumpopt.optimizer import CollocationPlanner
 from jumpopt.problem import with_overrides
 from jumpopt.reproduce import case_problem
@@ -69,8 +70,10 @@ def measure(planner: CollocationPlanner, knots: int, tilt: float, repeats: int, 
 def row(label: str, figures: dict, reference: dict) -> str:
     """One configuration's figures; ``x ref``: its cold and warm IPOPT times as ratios to the
     reference configuration's cold time (N = 50, φ = 0, default settings, measured first)."""
-    ratios = f"x ref {figures['cold'] / reference['cold']:5.2f} / {figures['warm'] / reference['cold']:5.2f}"
-    return (f"{label:<38} {ratios} | build {figures['build'] * 1e3:7.0f} ms | cold {figures['cold'] * 1e3:6.1f} ms"
+    ratios = (f"x ref {figures['cold'] / reference['cold']:5.2f} / "
+              f"{figures['warm'] / reference['cold']:5.2f}")
+    return (f"{label:<38} {ratios} | build {figures['build'] * 1e3:7.0f} ms"
+            f" | cold {figures['cold'] * 1e3:6.1f} ms"
             f" ({figures['cold_iterations']:3d} it, call {figures['cold_call'] * 1e3:6.1f} ms)"
             f" | warm {figures['warm'] * 1e3:6.1f} ms ({figures['warm_iterations']:2d} it, call "
             f"{figures['warm_call'] * 1e3:6.1f} ms) | eval share {figures['evaluation_share']:4.0%}"

@@ -3,10 +3,11 @@ beside IPOPT's default, as ratios to IPOPT with MUMPS' default ordering at the s
 
 For case 03 (``problems/optimized/case03.yaml``: trapezoidal, inverse dynamics) at each N, every
 configuration's solver is built first (one set of derivative functions for all IPOPT orderings),
-then the cold solves run interleaved, every one on the expanded SX (the build is not timed); each figure is the median solver time (``t_wall_total``,
-IPOPT or FATROP) with its iterations and objective. Every configuration must reach the reference's
-objective (printed as the relative difference). ``--warm`` adds, per solver, the iterations of a
-warm re-solve 1° away from the first solution.
+then the cold solves run interleaved, every one on the expanded SX (the build is not timed);
+each figure is the median solver time (``t_wall_total``, IPOPT or FATROP) with its iterations and
+objective. Every configuration must reach the reference's objective (printed as the relative
+difference). ``--warm`` adds, per solver, the iterations of a warm re-solve 1° away from the
+first solution.
 
 Run from the repository root: ``python benchmarks/bench_scaling.py [--knots 50 200 400]
 [--repeats 3] [--only auto FATROP] [--warm] [--json results/benchmarks/bench_scaling.json]``.
