@@ -36,6 +36,8 @@ import numpy as np
 from .errors import ResultError
 from .robot import JOINTS
 
+#: Characters that make :mod:`csv`'s writer quote a field (its delimiter, quote and line breaks).
+_CSV_SPECIAL = frozenset(',"\r\n')
 #: Column order of ``trajectory.csv`` (phase, when present, is appended last).
 CSV_COLUMNS: tuple[str, ...] = (
     "t",
@@ -107,23 +109,28 @@ class Trajectory:
         return cls(**fields)
 
     def to_csv(self) -> str:
-        """The CSV text of ``trajectory.csv`` (full float precision, ``repr`` round-trips)."""
-        buffer = io.StringIO()
-        writer = csv.writer(buffer, lineterminator="\n")
+        """The CSV text of ``trajectory.csv`` (full float precision, ``repr`` round-trips).
+
+        The text :mod:`csv`'s writer gives (``lineterminator="\\n"``), joined directly: no float's
+        ``repr`` needs quoting, and a phase label that would is left to the writer."""
         columns = self.columns()
         header = (list(CSV_COLUMNS) + (list(FOOT_COLUMNS) if self.foot is not None else [])
                   + (["phase"] if self.phase is not None else []))
-        writer.writerow(header)
         blocks = [np.column_stack([columns[name] for name in CSV_COLUMNS])]
         if self.foot is not None:
             blocks.append(np.asarray(self.foot, dtype=float))
         numbers = np.hstack(blocks).astype(float).tolist()     # Python floats: repr round-trips
-        if self.phase is None:
-            writer.writerows([list(map(repr, row)) for row in numbers])
-        else:
+        if self.phase is not None and any(_CSV_SPECIAL & set(label) for label in set(self.phase)):
+            buffer = io.StringIO()
+            writer = csv.writer(buffer, lineterminator="\n")
+            writer.writerow(header)
             writer.writerows([[*map(repr, row), label]
                               for row, label in zip(numbers, self.phase, strict=True)])
-        return buffer.getvalue()
+            return buffer.getvalue()
+        lines = [",".join(map(repr, row)) for row in numbers]
+        if self.phase is not None:
+            lines = [f"{line},{label}" for line, label in zip(lines, self.phase, strict=True)]
+        return "\n".join([",".join(header), *lines]) + "\n"
 
     @classmethod
     def from_csv(cls, text: str, source: str = "trajectory.csv") -> Trajectory:

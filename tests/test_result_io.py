@@ -2,18 +2,22 @@
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from conftest import make_problem
 from jumpopt.errors import ResultError
 from jumpopt.fileio import atomic_path, write_text
 from jumpopt.heuristic import plan_heuristic
 from jumpopt.result import PlanResult
-from jumpopt.trajectory import CSV_COLUMNS
+from jumpopt.trajectory import CSV_COLUMNS, FOOT_COLUMNS, Trajectory
 
 
 @pytest.fixture(scope="module")
@@ -100,3 +104,41 @@ def test_standard_variants_apply_to_a_problem(result):
     assert problems["heuristic"].adjust_com_y is False
     assert problems["heuristic_adjusted"].adjust_com_y is True
     assert problems["optimized"].method == "collocation"
+
+
+def _csv_writer_text(trajectory: Trajectory) -> str:
+    """trajectory.csv as Python's csv writer gives it (the reference of :meth:`Trajectory.to_csv`)."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    foot, phase = trajectory.foot is not None, trajectory.phase is not None
+    writer.writerow([*CSV_COLUMNS, *(FOOT_COLUMNS if foot else ()), *(["phase"] if phase else [])])
+    columns = trajectory.columns()
+    for k in range(len(trajectory)):
+        row = [repr(float(columns[name][k])) for name in CSV_COLUMNS]
+        row += [repr(float(v)) for v in trajectory.foot[k]] if foot else []
+        writer.writerow(row + ([trajectory.phase[k]] if phase else []))
+    return buffer.getvalue()
+
+
+@settings(max_examples=60, deadline=None)
+@given(count=st.integers(0, 4), seed=st.integers(0, 2**32 - 1), foot=st.booleans(),
+       labels=st.none() | st.lists(st.text(st.sampled_from(["a", "é", " ", ",", "\"", "\r", "\n"]),
+                                           max_size=4), min_size=1, max_size=3))
+def test_the_csv_text_is_the_csv_writers(count, seed, foot, labels):
+    """to_csv joins the fields itself; the text is the csv module's, NaN, infinities, tiny and huge
+    floats and phase labels that need quoting (commas, quotes, line breaks) included."""
+    rng = np.random.default_rng(seed)
+    special = np.array([np.nan, np.inf, -np.inf, 0.0, -0.0, 1e-300, 1e300, 5e-324])
+
+    def block(*shape):
+        values = rng.normal(size=shape) * 10.0 ** rng.integers(-20, 20, size=shape)
+        mask = rng.random(shape) < 0.2
+        return np.where(mask, rng.choice(special, size=shape), values)
+
+    phase = None if labels is None else tuple(labels[k % len(labels)] for k in range(count))
+    trajectory = Trajectory(
+        t=block(count), q=block(count, 3), qd=block(count, 3), qdd=block(count, 3),
+        tau=block(count, 3), com=block(count, 2), com_velocity=block(count, 2),
+        zmp_y=block(count), momentum=block(count), grf_normal=block(count),
+        grf_tangential=block(count), foot=block(count, 3) if foot else None, phase=phase)
+    assert trajectory.to_csv() == _csv_writer_text(trajectory)
