@@ -10,8 +10,12 @@ from its ``summary.json``. ``--before CHECKOUT`` times the same problems with th
 earlier checkout (run from that folder, its own filled cache; e.g. ``git worktree add --detach
 /tmp/before 7172717``).
 
+``--jit`` adds this code with ``collocation.jit: true``, its compiled library loaded from the solver
+cache (``--jit-cache``, default the user's: the one compile, about 80 s, is not timed and serves
+later runs).
+
 Run from the repository root: ``python benchmarks/bench_whole_jump.py [--repeats 3]
-[--before CHECKOUT]``. Other processes inflate the times: the load average is printed.
+[--before CHECKOUT] [--jit]``. Other processes inflate the times: the load average is printed.
 """
 
 from __future__ import annotations
@@ -29,8 +33,9 @@ REPO = Path(__file__).resolve().parents[1]
 TILTS = ("flat", "tilt_plus10deg", "tilt_minus10deg")
 
 
-def whole_jump_file(name: str, scratch: Path, checkout: Path) -> Path:
-    """``problems/full_jump/NAME.yaml`` of ``checkout`` as a whole-jump problem in ``scratch``."""
+def whole_jump_file(name: str, scratch: Path, checkout: Path, jit: bool = False) -> Path:
+    """``problems/full_jump/NAME.yaml`` of ``checkout`` as a whole-jump problem in ``scratch``
+    (``jit``: with ``collocation.jit: true``)."""
     source = checkout / "problems" / "full_jump" / f"{name}.yaml"
     lines = []
     for line in source.read_text(encoding="utf-8").splitlines():
@@ -38,10 +43,19 @@ def whole_jump_file(name: str, scratch: Path, checkout: Path) -> Path:
             line = f"robot: {checkout / 'problems' / 'robots' / 'miyadaira2018.yaml'}"
         elif line.startswith("phases:"):
             line = "phases: [pushoff, flight, landing]\nmethod: collocation"
+            if jit:
+                line += "\ncollocation: {jit: true}"
         lines.append(line)
-    path = scratch / f"{checkout.name}_{name}.yaml"
+    path = scratch / f"{checkout.name}_{name}{'_jit' if jit else ''}.yaml"
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return path
+
+
+def jit_cache_folder() -> Path:
+    """The solver cache a user's ``jumpopt`` uses (``$JUMPOPT_CACHE_DIR`` or the default)."""
+    from jumpopt.solvercache import cache_folder
+
+    return cache_folder()
 
 
 def solve_command(problem: Path, out: Path) -> list[str]:
@@ -59,6 +73,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--before", type=Path, help="a checkout of an earlier commit, timed too")
+    parser.add_argument("--jit", action="store_true",
+                        help="also this code with collocation.jit: true (compiled evaluation)")
+    parser.add_argument("--jit-cache", type=Path, default=None,
+                        help="solver cache of the --jit rows (default: the user's, so that the "
+                             "one compile, about 80 s, serves later runs)")
     args = parser.parse_args(argv)
     checkouts = {"now": REPO} | ({"before": args.before.resolve()} if args.before else {})
     print("machine:", machine())
@@ -77,6 +96,15 @@ def main(argv: list[str] | None = None) -> int:
                 configurations[key] = (lambda c=command, k=cache, w=checkout:
                                        process_time(c, k, cwd=w))
                 notes[key] = iterations(scratch / f"out_{label}_{name}")
+        if args.jit:
+            cache = args.jit_cache or jit_cache_folder()
+            for name in TILTS:
+                out = scratch / f"out_jit_{name}"
+                command = solve_command(whole_jump_file(name, scratch, REPO, jit=True), out)
+                process_time(command, cache)        # compiles once per machine, untimed
+                key = f"jumpopt solve {name} whole jump, now, collocation.jit, compiled library cached"
+                configurations[key] = lambda c=command, k=cache: process_time(c, k)
+                notes[key] = iterations(out)
         medians = interleaved(configurations, args.repeats)
     bare = medians["bare import casadi, numpy"]
     print(f"medians of {args.repeats} interleaved repeats; load average now {os.getloadavg()}")
