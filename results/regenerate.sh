@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Regenerate every committed result under results/ with the installed jumpopt (run from the
-# repository root: bash results/regenerate.sh). Takes a few minutes on 2 cores.
+# repository root: bash results/regenerate.sh). Takes about 15 minutes on 2 cores, 10 of them
+# the robustness campaigns (11 × 200 MuJoCo playbacks).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 J="python -m jumpopt"
