@@ -134,9 +134,7 @@ def solver_and_evaluation(structure: str, nlp: dict[str, ca.MX], plugin: str,
         return _graph_solver(structure, nlp, plugin, options, structure_options), evaluation
     if plugin == "ipopt" and not structure_options:
         functions = _ipopt_functions(entry_key(structure, plugin, False), nlp, options)
-        nlp_function, *derivatives = functions
-        shared = dict(zip(_DERIVATIVES, derivatives, strict=True))
-        return ca.nlpsol("collocation", plugin, nlp_function, {**options, **shared}), "expanded"
+        return _sharing_solver(functions, options), "expanded"
     return _whole_solver(structure, nlp, plugin, {**options, **structure_options}), "expanded"
 
 
@@ -194,9 +192,15 @@ def _graph_solver(structure: str, nlp: dict[str, ca.MX], plugin: str, options: d
         built = ca.nlpsol("collocation", "ipopt", nlp_function, {**options, "expand": False})
         _derivatives[key] = [nlp_function,
                              *(built.get_function(name) for name in _DERIVATIVES.values())]
-    nlp_function, *derivatives = _derivatives[key]
+    return _sharing_solver(_derivatives[key], options)
+
+
+def _sharing_solver(functions: list[ca.Function], options: dict[str, Any]) -> ca.Function:
+    """An IPOPT nlpsol of ``functions`` = [F: (x, p) -> (f, g), grad_f, jac_g, hess_lag] that
+    evaluates the given derivatives instead of generating its own (so solvers share them)."""
+    nlp_function, *derivatives = functions
     shared = dict(zip(_DERIVATIVES, derivatives, strict=True))
-    return ca.nlpsol("collocation", plugin, nlp_function, {**options, **shared})
+    return ca.nlpsol("collocation", "ipopt", nlp_function, {**options, **shared})
 
 
 def build_functions(nlp: dict[str, ca.MX], options: dict[str, Any]) -> list[ca.Function]:

@@ -365,9 +365,14 @@ def _drive(sweep: Sweep, store: SweepStore, scheduler: ContinuationScheduler, po
                              saves)
         finally:
             concurrent.futures.wait(saves)
-            for save in saves:
-                if save.exception() is not None:
-                    raise save.exception()
+            _raise_failed(saves)
+
+
+def _raise_failed(saves: list[concurrent.futures.Future]) -> None:
+    """Raise the error of the first finished write in ``saves`` that failed, if any."""
+    for save in saves:
+        if save.done() and save.exception() is not None:
+            raise save.exception()
 
 
 def _finished(running: dict[concurrent.futures.Future, Any],
@@ -419,18 +424,15 @@ def _dispatch(sweep: Sweep, store: SweepStore, scheduler: ContinuationScheduler,
                 record, answer = _crash(sweep, key, warm, error), {}   # recorded, retried later
             scheduler.finish(key, record.outcome in USABLE)
             arrived.append((key, record, answer))
-        for save in saves:
-            if save.done() and save.exception() is not None:
-                raise save.exception()
+        _raise_failed(saves)
         for key, record, answer in arrived:
             saves.append(writers.submit(store.save, record, answer))
             if record.outcome in USABLE:
                 recent.put(key, answer["files"], saves[-1])
         if not lost:
             fill()
-        for _ in arrived:
-            completed += 1
-            bar.update(1)
+        completed += len(arrived)
+        bar.update(len(arrived))
         failures += sum(record.outcome not in USABLE for _, record, _ in arrived)
         bar.set_postfix(failed=failures, refresh=False)
         if lost:
