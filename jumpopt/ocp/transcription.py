@@ -14,6 +14,7 @@ What forces a rebuild is the :class:`Structure`, which includes each stage's mes
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -69,7 +70,16 @@ class Structure:
             solver=settings.solver, jit=settings.jit, scenarios=len(problem.scenario_tilts))
 
     def key(self) -> str:
-        return hashlib.sha256(json.dumps(asdict(self), sort_keys=True).encode()).hexdigest()[:16]
+        """16 hex digits of the SHA-256 of the structure's fields (the solver cache's key)."""
+        return _structure_key(self)
+
+
+@functools.lru_cache(maxsize=64)
+def _structure_key(structure: Structure) -> str:
+    """:meth:`Structure.key`, computed once per distinct structure (a sweep asks three times a
+    point, and the hash of the meshes' JSON costs 0.7 ms)."""
+    text = json.dumps(asdict(structure), sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def stage_knots(problem: JumpProblem) -> tuple[int, ...]:
