@@ -47,11 +47,15 @@ from .robot import JOINTS, LegModel, leg_model
 
 #: IPOPT settings of a warm start (primal and dual from a neighbouring solution). With the adaptive
 #: μ a re-solve 1° away takes 3 iterations and matches a cold solve to 1e-8 in the objective
-#: (benchmarks/bench_collocation.py).
+#: (benchmarks/bench_collocation.py). MUMPS' permuting and scaling of the KKT matrix (ICNTL(6),
+#: computed when IPOPT has MUMPS analyse the matrix, once per solve) is off: it weighs on a solve
+#: of 3 iterations, which went from 37 to 33 ms at N = 50 without it (case 01/03/07 at -10°, 0°
+#: and +10°: the same iterations and objectives). Cold solves keep MUMPS' default (no gain there:
+#: the 10 optimized cases took 1.29 s with it, 1.33 s without).
 WARM_START_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-6, "mu_strategy": "adaptive",
                       "warm_start_bound_push": 1e-9, "warm_start_bound_frac": 1e-9,
                       "warm_start_slack_bound_push": 1e-9, "warm_start_slack_bound_frac": 1e-9,
-                      "warm_start_mult_bound_push": 1e-9}
+                      "warm_start_mult_bound_push": 1e-9, "mumps_permuting_scaling": 0}
 #: IPOPT settings of a cold start (measured: ~14 iterations on the paper cases against ~40 with the
 #: defaults; benchmarks/bench_collocation.py).
 COLD_START_OPTIONS = {"mu_strategy": "adaptive", "bound_mult_init_method": "mu-based"}

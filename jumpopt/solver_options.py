@@ -117,6 +117,8 @@ ALLOWED_OPTIONS: dict[str, OptionKind] = {
     "linear_system_scaling": OptionKind("choice", choices=("none", "mc19", "slack-based")),
     "mumps_pivtol": OptionKind("number", low=0.0, high=1.0),
     "mumps_mem_percent": _COUNT, "mumps_pivot_order": OptionKind("integer", low=0, high=7),
+    "mumps_permuting_scaling": OptionKind("integer", low=0, high=7),
+    "mumps_scaling": OptionKind("integer", low=-2, high=77),
     "max_soc": _COUNT, "kappa_d": _NONNEGATIVE,
     "line_search_method": OptionKind("choice", choices=("filter", "cg-penalty", "penalty")),
     "accept_every_trial_step": _YES_NO, "watchdog_shortened_iter_trigger": _COUNT,
