@@ -307,11 +307,16 @@ def _plot(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from .sweep import run_sweep
+    from .sweep.pools import workers_started_ahead
 
-    result = run_sweep(Path(args.sweep), args.out, workers=args.workers, executor=args.executor,
-                       scheduler=args.scheduler, warm_start=not args.cold, progress=not args.quiet,
-                       figures=not args.no_figures, scheduler_timeout=args.scheduler_timeout)
+    with workers_started_ahead(args.executor, args.workers, args.scheduler,
+                               preload=("jumpopt.sweep.runner",)):
+        from .sweep import run_sweep
+
+        result = run_sweep(Path(args.sweep), args.out, workers=args.workers,
+                           executor=args.executor, scheduler=args.scheduler,
+                           warm_start=not args.cold, progress=not args.quiet,
+                           figures=not args.no_figures, scheduler_timeout=args.scheduler_timeout)
     counts = result.counts()
     print(f"{result.sweep.name}: {result.sweep.point_count} points x {len(result.sweep.variants)} "
           "variants: " + ", ".join(f"{counts[o]} {o}" for o in counts)

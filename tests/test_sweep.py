@@ -244,6 +244,43 @@ def test_spawned_workers_import_this_jumpopt():
         assert environment["jumpopt"] == str(REPO / "jumpopt" / "__init__.py")
 
 
+def test_the_command_starts_its_workers_before_it_reads_the_sweep_and_they_solve_it(
+        tmp_path, monkeypatch, capsys):
+    """`jumpopt sweep` starts its worker processes first (they import jumpopt while it reads and
+    validates the sweep), and those processes are the ones that solve the points."""
+    import jumpopt.sweep.run as run_module
+
+    children: list[set[int]] = []
+    original = run_module.load_sweep
+
+    def load_sweep_counting_children(path):
+        children.append({process.pid for process in multiprocessing.active_children()})
+        return original(path)
+
+    monkeypatch.setattr(run_module, "load_sweep", load_sweep_counting_children)
+    data = sweep_data([{"field": "tilt", "values": [-0.05, 0.0, 0.05, 0.1]}],
+                      variants=["heuristic"])
+    out = tmp_path / "out"
+    assert main(["sweep", str(write_sweep(tmp_path, data)), "--out", str(out), "--workers", "2",
+                 "--quiet", "--no-figures"]) == 0
+    capsys.readouterr()
+    assert len(children) == 1 and len(children[0]) == 2
+    solved_by = {json.loads(path.read_text())["worker"]["pid"]
+                 for path in out.glob(f"points/*/*/{RECORD_FILE}")}
+    assert solved_by and solved_by <= children[0]
+    assert multiprocessing.active_children() == []
+
+
+def test_workers_started_for_a_bad_sweep_are_stopped_at_once(tmp_path, capsys):
+    data = sweep_data([{"field": "tilt", "values": []}], variants=["heuristic"])
+    start = time.perf_counter()
+    code = main(["sweep", str(write_sweep(tmp_path, data)), "--out", str(tmp_path / "out"),
+                 "--workers", "2", "--quiet"])
+    assert code == 2 and "the axis 'tilt' is empty" in capsys.readouterr().err
+    assert multiprocessing.active_children() == []        # stopped, not left to finish importing
+    assert time.perf_counter() - start < 30
+
+
 def test_five_points_equal_five_separate_solve_commands(tmp_path, capsys):
     data = sweep_data([{"field": "tilt", "values": {"start": "-pi/18", "stop": "pi/18", "num": 5}}],
                       variants=["heuristic_adjusted", "optimized"])

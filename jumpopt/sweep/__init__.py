@@ -9,9 +9,32 @@ Modules, imported one way (no cycle):
 * :mod:`~jumpopt.sweep.runner`: continuation and the run loop;
 * :mod:`~jumpopt.sweep.report`: figures and ``report.md``;
 * :mod:`~jumpopt.sweep.run`: :func:`run_sweep`, the orchestration of the above.
+
+The names below are imported when first used: :mod:`~jumpopt.sweep.pools` alone imports no
+numerical library, so ``jumpopt sweep`` starts its worker processes before it imports the rest
+(:func:`~jumpopt.sweep.pools.workers_started_ahead`).
 """
 
-from .run import run_sweep
-from .spec import Sweep, is_angle_field, load_sweep, sweep_from_data
+from __future__ import annotations
 
-__all__ = ["Sweep", "is_angle_field", "load_sweep", "run_sweep", "sweep_from_data"]
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .run import run_sweep as run_sweep
+    from .spec import Sweep as Sweep
+    from .spec import is_angle_field as is_angle_field
+    from .spec import load_sweep as load_sweep
+    from .spec import sweep_from_data as sweep_from_data
+
+#: Each public name and the module of this package that defines it.
+_HOMES = {"run_sweep": "run", "Sweep": "spec", "is_angle_field": "spec", "load_sweep": "spec",
+          "sweep_from_data": "spec"}
+
+__all__ = sorted(_HOMES)
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _HOMES:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f".{_HOMES[name]}", __name__), name)

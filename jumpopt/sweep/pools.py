@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import contextlib
+import importlib
 import multiprocessing
 import os
 import re
@@ -67,10 +68,82 @@ def single_threaded_children() -> Iterator[None]:
 @contextlib.contextmanager
 def process_pool(workers: int) -> Iterator[WorkerPool]:
     """``workers`` spawned processes (they import jumpopt from this process's ``sys.path``),
-    each single-threaded (:func:`single_threaded_children`)."""
-    with single_threaded_children(), concurrent.futures.ProcessPoolExecutor(
-            max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+    each single-threaded (:func:`single_threaded_children`); the workers started ahead by
+    :func:`workers_started_ahead` when they are as many."""
+    ahead = _take_ahead(workers)
+    with single_threaded_children(), ahead or _spawned_pool(workers) as pool:
         yield WorkerPool(submit=pool.submit, capacity=workers, watch=_unsticker(pool))
+
+
+def _spawned_pool(workers: int) -> concurrent.futures.ProcessPoolExecutor:
+    return concurrent.futures.ProcessPoolExecutor(
+        max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+
+
+#: The pool :func:`workers_started_ahead` started and no :func:`process_pool` has taken yet, with
+#: its number of workers.
+_ahead: tuple[concurrent.futures.ProcessPoolExecutor, int] | None = None
+
+
+@contextlib.contextmanager
+def workers_started_ahead(executor: str, workers: int | None, scheduler: str | None = None,
+                          preload: tuple[str, ...] = ()) -> Iterator[None]:
+    """Start the worker processes of a sweep now, each importing the modules ``preload``, so that
+    they import jumpopt while this process still imports it and reads the sweep; the sweep's first
+    :func:`process_pool` of as many workers takes them. On exit, workers that no pool took are
+    stopped.
+
+    ``jumpopt sweep`` opens this before it imports the sweep machinery: a worker takes about
+    0.6 s to import jumpopt, which otherwise follows this process's own imports and the sweep's
+    validation instead of overlapping them. Only for the process executor (``executor`` and
+    ``scheduler`` as for :func:`worker_pool`; ``workers`` defaults to the cores).
+    """
+    global _ahead
+    if executor != "process" or scheduler is not None or (workers is not None and workers < 1):
+        yield
+        return
+    count = workers or os.cpu_count() or 1
+    with single_threaded_children():
+        pool = _spawned_pool(count)
+        for _ in range(count):                    # one task each: the pool spawns them all now
+            pool.submit(_import_modules, preload)
+    _ahead = (pool, count)
+    try:
+        yield
+    finally:
+        if _take_ahead(count) is pool:
+            _stop(pool)
+
+
+def _take_ahead(workers: int) -> concurrent.futures.ProcessPoolExecutor | None:
+    """The pool started ahead if it has ``workers`` workers (then no longer waiting), else None
+    (a pool of another size is stopped)."""
+    global _ahead
+    if _ahead is None:
+        return None
+    (pool, count), _ahead = _ahead, None
+    if count == workers:
+        return pool
+    _stop(pool)
+    return None
+
+
+def _import_modules(names: tuple[str, ...]) -> None:
+    """A worker's first task: import the modules ``names`` (those of the tasks to come)."""
+    for name in names:
+        importlib.import_module(name)
+
+
+def _stop(pool: concurrent.futures.ProcessPoolExecutor) -> None:
+    """Shut ``pool`` down without waiting for its workers to finish their imports (it reads the
+    executor's private ``_processes``; where it is missing, shutting down waits for them)."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        if process.exitcode is None:
+            process.terminate()
+    for process in processes:
+        process.join(STUCK_AFTER)
 
 
 def _unsticker(pool: concurrent.futures.ProcessPoolExecutor) -> Callable[[], None]:
