@@ -42,7 +42,7 @@ from .ocp.transcription import (
     variable_bounds,
 )
 from .problem import JumpProblem
-from .result import PlanResult
+from .result import PlanResult, WarmStart
 from .robot import JOINTS, LegModel, leg_model
 
 #: IPOPT settings of a warm start (primal and dual from a neighbouring solution). With the adaptive
@@ -161,7 +161,8 @@ class CollocationPlanner:
         return self._solvers[key]
 
     # -- solving -------------------------------------------------------------------------------
-    def solve(self, problem: JumpProblem, warm_start: PlanResult | None = None) -> PlanResult:
+    def solve(self, problem: JumpProblem,
+              warm_start: PlanResult | WarmStart | None = None) -> PlanResult:
         if problem.method != "collocation":
             problem = problem.model_copy(update={"method": "collocation"})
         model = leg_model(problem.robot)
@@ -212,21 +213,22 @@ class CollocationPlanner:
         return build_result(problem, model, attempt, message, elapsed, refinement,
                             refined_ok=not note)
 
-    def _initial_meshes(self, problem: JumpProblem, warm_start: PlanResult | None):
+    def _initial_meshes(self, problem: JumpProblem, warm_start: PlanResult | WarmStart | None):
         """The meshes to start on (a compatible warm start's, else the initial meshes) and the
         guess: ``None`` (the heuristic), the warm start's solution (a dict) or its stage motions."""
         initial = initial_meshes(problem)
+        if isinstance(warm_start, PlanResult):
+            warm_start = WarmStart.of(warm_start)
         if warm_start is None or not warm_start.success or warm_start.method != "collocation":
             return initial, None
         solution = warm_start.solution or {}
         meshes = solution.get("meshes")
-        if meshes and tuple(warm_start.problem.phases) == tuple(problem.phases):
+        if meshes and warm_start.phases == tuple(problem.phases):
             candidate = tuple(Mesh(tuple(m)) for m in meshes)
             if Structure.of(problem, candidate).key() == solution.get("structure"):
                 return candidate, solution
-        stages = warm_start.details.get("stages", {})
         motions = {name: StageMotion.of(StageInterpolant.from_data(data))
-                   for name, data in stages.items() if name in problem.phases}
+                   for name, data in warm_start.stages.items() if name in problem.phases}
         return initial, (motions or None)
 
     def _attempt(self, problem, meshes, start, crouch, plan, source) -> Attempt:

@@ -15,19 +15,20 @@ from .errors import ProblemError
 from .heuristic import plan_heuristic
 from .judge import with_verdict
 from .problem import JumpProblem, load_problem
-from .result import PlanResult
+from .result import PlanResult, WarmStart
 
 
 class Planner(Protocol):
     """A planner session: builds what it needs once, then solves many problems.
 
     ``solve(problem, warm_start)`` returns a :class:`PlanResult`; ``warm_start`` is an earlier
-    result of the same planner (a neighbouring problem) that an iterative planner may start from,
-    and that a direct one ignores. A session holds solver objects and must not cross processes:
-    make one per process with :func:`make_planner`.
+    result of the same planner (a neighbouring problem), or its :class:`WarmStart`, that an
+    iterative planner may start from, and that a direct one ignores. A session holds solver
+    objects and must not cross processes: make one per process with :func:`make_planner`.
     """
 
-    def solve(self, problem: JumpProblem, warm_start: PlanResult | None = None) -> PlanResult: ...
+    def solve(self, problem: JumpProblem,
+              warm_start: PlanResult | WarmStart | None = None) -> PlanResult: ...
 
 
 class FunctionPlanner:
@@ -36,7 +37,8 @@ class FunctionPlanner:
     def __init__(self, function: Callable[[JumpProblem], PlanResult]):
         self._function = function
 
-    def solve(self, problem: JumpProblem, warm_start: PlanResult | None = None) -> PlanResult:
+    def solve(self, problem: JumpProblem,
+              warm_start: PlanResult | WarmStart | None = None) -> PlanResult:
         return self._function(problem)
 
 

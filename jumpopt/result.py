@@ -167,10 +167,7 @@ class PlanResult:
         of ``solution.json`` (e.g. sent by another process); ``folder`` names them in
         :class:`ResultError` messages."""
         summary_path, trajectory_path = Path(folder) / SUMMARY_FILE, Path(folder) / TRAJECTORY_FILE
-        try:
-            summary = json.loads(summary_text, parse_constant=None)
-        except json.JSONDecodeError as exc:
-            raise ResultError(f"{summary_path}: not valid JSON ({exc})") from None
+        summary = _json(summary_text, summary_path)
         check_summary(summary, str(summary_path))
         trajectory = Trajectory.from_csv(trajectory_text, str(trajectory_path))
         check_trajectory(summary, trajectory_text, str(trajectory_path))
@@ -192,6 +189,61 @@ class PlanResult:
             raise ResultError(f"{summary_path}: missing or malformed entry {exc}") from None
 
 
+@dataclass(frozen=True)
+class WarmStart:
+    """What a collocation solve takes from an earlier result to start from: the result's
+    ``method`` and ``success``, its problem's ``phases``, its ``stages`` (the planner details'
+    ``stages``: each stage's solved motion as data) and its raw NLP ``solution`` (primal and dual;
+    None when it has none). Built from a :class:`PlanResult` (:meth:`of`) or from the texts of its
+    ``summary.json`` and ``solution.json`` (:meth:`parse`), without its trajectory."""
+
+    method: str
+    success: bool
+    phases: tuple[str, ...]
+    stages: dict[str, Any]
+    solution: dict[str, Any] | None
+
+    @classmethod
+    def of(cls, result: PlanResult) -> WarmStart:
+        return cls(method=result.method, success=result.success,
+                   phases=tuple(result.problem.phases),
+                   stages=result.details.get("stages", {}), solution=result.solution)
+
+    @classmethod
+    def parse(cls, summary_text: str, solution_text: str | None, folder: str | Path) -> WarmStart:
+        """From the texts of a result's ``summary.json`` and ``solution.json`` (None: it has
+        none), checked as :meth:`PlanResult.read` checks them; ``folder`` names them in
+        :class:`ResultError` messages. Reading the trajectory as well took 8.0 ms an optimizer
+        point of the tilt sweep, this 2.8 ms."""
+        summary_path, solution_path = Path(folder) / SUMMARY_FILE, Path(folder) / SOLUTION_FILE
+        summary = _json(summary_text, summary_path)
+        check_summary(summary, str(summary_path))
+        solution = (None if solution_text is None
+                    else check_solution(_json(solution_text, solution_path), solution_path))
+        phases = summary["problem"].get("phases")
+        stages = summary.get("details", {}).get("stages", {})
+        if not (isinstance(phases, list) and all(isinstance(p, str) for p in phases)):
+            raise ResultError(f"{summary_path}: problem.phases: must be a list of phase names")
+        if not isinstance(stages, dict):
+            raise ResultError(f"{summary_path}: details.stages: must be a mapping")
+        return cls(method=summary["method"], success=summary["success"], phases=tuple(phases),
+                   stages=stages, solution=solution)
+
+
+def _json(text: str, path: Path) -> Any:
+    try:
+        return json.loads(text, parse_constant=None)
+    except json.JSONDecodeError as exc:
+        raise ResultError(f"{path}: not valid JSON ({exc})") from None
+
+
+def check_solution(solution: Any, path: Path) -> dict[str, Any]:
+    """``solution`` (the content of ``solution.json`` at ``path``) if it is an NLP solution."""
+    if not isinstance(solution, dict) or not {"x", "lam_g", "lam_x", "structure"} <= set(solution):
+        raise ResultError(f"{path}: not an NLP solution (needs x, lam_g, lam_x, structure)")
+    return solution
+
+
 def _read_solution(path: Path) -> dict[str, Any] | None:
     if not path.is_file():
         return None
@@ -199,9 +251,7 @@ def _read_solution(path: Path) -> dict[str, Any] | None:
         solution = json.loads(path.read_text(encoding="utf-8"))
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ResultError(f"{path}: not valid JSON ({exc})") from None
-    if not isinstance(solution, dict) or not {"x", "lam_g", "lam_x", "structure"} <= set(solution):
-        raise ResultError(f"{path}: not an NLP solution (needs x, lam_g, lam_x, structure)")
-    return solution
+    return check_solution(solution, path)
 
 
 def _nan_for_null(summary: dict[str, Any]) -> dict[str, Any]:

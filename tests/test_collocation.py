@@ -3,6 +3,7 @@ schemes and dynamics forms, objectives, warm starts, failures as results, bad li
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -10,12 +11,12 @@ import pytest
 
 from conftest import PROBLEMS
 from jumpopt.cli import main
-from jumpopt.errors import ProblemError
+from jumpopt.errors import ProblemError, ResultError
 from jumpopt.heuristic import plan_heuristic
 from jumpopt.optimizer import CollocationPlanner
 from jumpopt.problem import load_problem, with_overrides
 from jumpopt.reproduce import case_problem
-from jumpopt.result import PlanResult
+from jumpopt.result import PlanResult, WarmStart
 
 
 @pytest.fixture(scope="module")
@@ -122,6 +123,36 @@ def test_warm_start_from_a_saved_result(planner, flat, tmp_path):
     assert back.solution["x"] == flat.solution["x"]
     warm = planner.solve(optimized(3, tilt="-1 deg"), warm_start=back)
     assert warm.success and warm.solver["warm_start"]
+
+
+def test_a_warm_start_read_without_the_trajectory_starts_the_same_solve(planner, flat, tmp_path):
+    """A sweep sends a neighbour's summary.json and solution.json only (WarmStart.parse): the
+    solve starts from what a whole result read back gives it, iterate for iterate."""
+    flat.write(tmp_path / "flat")
+    texts = {name: (tmp_path / "flat" / name).read_text() for name in ("summary.json",
+                                                                       "solution.json")}
+    parsed = WarmStart.parse(texts["summary.json"], texts["solution.json"], tmp_path / "flat")
+    assert parsed == WarmStart.of(PlanResult.read(tmp_path / "flat"))
+    assert parsed.phases == ("pushoff",) and parsed.solution["x"] == flat.solution["x"]
+    neighbour = optimized(3, tilt="-1 deg")
+    from_parsed = planner.solve(neighbour, warm_start=parsed)
+    from_result = planner.solve(neighbour, warm_start=PlanResult.read(tmp_path / "flat"))
+    assert from_parsed.solver["warm_start"]
+    assert from_parsed.solver["iterations"] == from_result.solver["iterations"]
+    assert from_parsed.solver["objective"] == from_result.solver["objective"]
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda s: s["problem"].update(phases="pushoff"),
+     r"summary\.json: problem\.phases: must be a list of phase names"),
+    (lambda s: s["details"].update(stages=[]), r"summary\.json: details\.stages: must be a mapping"),
+])
+def test_a_malformed_warm_start_is_refused_naming_the_entry(flat, tmp_path, change, message):
+    flat.write(tmp_path / "flat")
+    summary = json.loads((tmp_path / "flat" / "summary.json").read_text())
+    change(summary)
+    with pytest.raises(ResultError, match=message):
+        WarmStart.parse(json.dumps(summary), None, tmp_path / "flat")
 
 
 def test_a_torque_limit_below_what_the_jump_needs_is_a_failed_result(planner, tmp_path, capsys):

@@ -2,12 +2,12 @@
 
 Only plain data crosses a process boundary. A task sent to a worker is a dict: the variant name,
 the point index, the problem as :meth:`~jumpopt.problem.JumpProblem.to_data`, and optionally the
-warm start as the texts of a finished neighbour's result files (``summary.json``,
-``trajectory.csv``, ``solution.json``). The
-worker answers with a dict: the outcome, the texts of the result's files (``trajectory.csv``,
-``summary.json``, ``solution.json``, encoded in the worker as :meth:`PlanResult.write` would),
-its flat row and the limit check. The parent alone writes the output folder, so the workers of a remote
-Dask cluster need no shared file system.
+warm start as the texts of a finished neighbour's ``summary.json`` and ``solution.json``
+(:data:`WARM_START_FILES`; :class:`~jumpopt.result.WarmStart` reads them). The worker answers
+with a dict: the outcome, the texts of the result's files (``trajectory.csv``, ``summary.json``,
+``solution.json``, encoded in the worker as :meth:`PlanResult.write` would), its flat row and the
+limit check. The parent alone writes the output folder, so the workers of a remote Dask cluster
+need no shared file system.
 
 Each worker process builds one planner session per method, on first use
 (:func:`planner_session`), and reuses it for every point it solves; processes are started with
@@ -26,7 +26,6 @@ from __future__ import annotations
 import collections
 import concurrent.futures
 import functools
-import json
 import os
 import socket
 import time
@@ -43,13 +42,16 @@ from ..fileio import json_text
 from ..judge import with_verdict
 from ..planners import FunctionPlanner, Planner, make_planner
 from ..problem import problem_from_data
-from ..result import SOLUTION_FILE, SUMMARY_FILE, TRAJECTORY_FILE, PlanResult
+from ..result import SOLUTION_FILE, SUMMARY_FILE, TRAJECTORY_FILE, PlanResult, WarmStart
 from ..sim import SIMULATION_FILE
 from .pools import WorkerPool, worker_pool
 from .spec import Sweep
 from .store import USABLE, PointRecord, SweepStore
 
 TaskKey = tuple[str, int]
+#: The result files of a neighbour that a task's warm start carries (not its trajectory, which a
+#: warm start does not use).
+WARM_START_FILES = (SUMMARY_FILE, SOLUTION_FILE)
 
 
 # -- in the worker ------------------------------------------------------------------------------
@@ -100,13 +102,11 @@ def classify(result: PlanResult) -> tuple[str, str]:
     return "ok", ""
 
 
-def _warm_start(session: Planner, payload: dict[str, Any] | None) -> PlanResult | None:
+def _warm_start(session: Planner, payload: dict[str, Any] | None) -> WarmStart | None:
     if payload is None or isinstance(session, FunctionPlanner):   # a direct planner ignores it
         return None
     files = payload["files"]
-    solution = json.loads(files[SOLUTION_FILE]) if files.get(SOLUTION_FILE) is not None else None
-    return PlanResult.parse(files[SUMMARY_FILE], files[TRAJECTORY_FILE], solution,
-                            payload["folder"])
+    return WarmStart.parse(files[SUMMARY_FILE], files.get(SOLUTION_FILE), payload["folder"])
 
 
 def solve_point(task: dict[str, Any]) -> dict[str, Any]:
@@ -246,7 +246,9 @@ class ContinuationScheduler:
 def _task(sweep: Sweep, key: TaskKey, warm_files: dict[str, str | None] | None,
           warm_folder: Path | None) -> dict[str, Any]:
     variant, point = key
-    warm = None if warm_files is None else {"files": warm_files, "folder": str(warm_folder)}
+    warm = None if warm_files is None else {
+        "files": {name: warm_files.get(name) for name in WARM_START_FILES},
+        "folder": str(warm_folder)}
     return {"variant": variant, "point": point, "problem": sweep.problems[key].to_data(),
             "warm_start": warm, "simulate": sweep.simulate,
             "robustness": next(v.robustness for v in sweep.variants if v.name == variant)}
