@@ -118,6 +118,32 @@ class Columns:
         return [values if dense else self._dense(sparsity, values) for sparsity, dense, values
                 in zip(self._outputs, self._dense_outputs, nonzeros, strict=True)]
 
+    def one(self, *inputs: list[float]) -> list[list[float]]:
+        """One sample, in plain Python: each input as the list of its values, each output as the
+        list of its values (flattened column-major, structural zeros included). The values of
+        :meth:`__call__` at that sample, bit for bit, without its conversions to and from numpy
+        (about 25 µs a call: the heuristic's Newton steps at a single instant)."""
+        if self._float is not None:
+            nonzeros = [[0.0] * size for size in self._sizes]
+            try:
+                self._float(*inputs, *nonzeros)
+            except (ArithmeticError, ValueError):    # CasADi gives inf or nan there: use it
+                pass
+            else:
+                return [values if dense else self._dense_list(sparsity, values)
+                        for sparsity, dense, values
+                        in zip(self._outputs, self._dense_outputs, nonzeros, strict=True)]
+        columns = [np.asarray(x, dtype=float)[:, None] for x in inputs]
+        return [column[:, 0].tolist() for column in self._mapped(1, tuple(columns))]
+
+    @staticmethod
+    def _dense_list(sparsity: ca.Sparsity, values: list[float]) -> list[float]:
+        out = [0.0] * sparsity.numel()
+        rows, cols = sparsity.get_triplet()
+        for row, col, value in zip(rows, cols, values, strict=True):
+            out[row + sparsity.size1() * col] = value
+        return out
+
     def _vectors(self, count: int, inputs: tuple, vectors: list[bool]) -> list[np.ndarray]:
         arrays = [np.ascontiguousarray(x, dtype=float) if v else (float(x),)
                   for x, v in zip(inputs, vectors, strict=True)]

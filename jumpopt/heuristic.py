@@ -14,12 +14,14 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from .columns import Columns
+from .columns import NUMPY_FROM, Columns
 from .errors import PostureError, ProblemError
 from .flight import Landing, paper_landing_estimate
 from .freeflight import FLIGHT_MODES, fly
@@ -135,31 +137,82 @@ def solve_inverse_kinematics(model: LegModel, phi: float, heights: np.ndarray, c
                              span: tuple[float, float] | None = None) -> np.ndarray:
     """Reduced coordinates r = (θ3, θ5), shape (n, 2), putting the CoM at (heights[i], com_y).
 
-    Vectorized Newton iteration from a guess interpolated linearly in height between the
+    Newton's iteration (:func:`_newton`) from a guess interpolated linearly in height between the
     ``start`` and ``end`` postures, which put the CoM at the heights ``span`` [m] (default: the
-    first and the last of ``heights``). Raises :class:`PostureError` where it fails.
+    first and the last of ``heights``): on numpy vectors of all the samples, or on Python floats
+    one sample after the other below :data:`jumpopt.columns.NUMPY_FROM` samples, where the
+    functions' own evaluation runs on floats too (a root search's single instant: 0.07 ms instead
+    of 0.45 ms). Raises :class:`PostureError` where it fails.
     """
     count = heights.shape[0]
     low, high = (heights[0], heights[-1]) if span is None else span
     fraction = (heights - low) / (high - low) if high != low else np.zeros(count)
-    r = start[None, :] + fraction[:, None] * (end - start)[None, :]
-    targets = np.vstack([heights, np.full(count, com_y)])
+    guess = start[None, :] + fraction[:, None] * (end - start)[None, :]
     newton = _reduced(model).newton
-    for _ in range(_IK_MAX_ITERATIONS):
-        residual, jac = newton(r.T, targets, phi)
-        residual = residual.T                                 # (n, 2)
-        jac = jac.reshape(2, 2, count).transpose(2, 1, 0)     # (n, 2, 2), column-major per sample
-        if np.max(np.abs(residual)) <= _IK_TOLERANCE:
-            return r
-        try:
-            r = r - np.linalg.solve(jac, residual[:, :, None])[:, :, 0]
-        except np.linalg.LinAlgError:
-            break
-        if not np.all(np.isfinite(r)):
-            break
-    worst = int(np.argmax(np.abs(np.asarray(residual)).max(axis=1)))
+    failures: list[tuple[float, int]] = []
+    if count < NUMPY_FROM:
+        solved = []
+        for k, ((r1, r2), height) in enumerate(zip(guess.tolist(), heights.tolist(),
+                                                   strict=True)):
+            r, residual = _newton(_one_sample(newton, [height, com_y], phi), r1, r2, _ON_FLOATS)
+            solved.append(r)
+            if r is None:
+                failures.append((max(abs(residual[0]), abs(residual[1])), k))
+        if not failures:
+            return np.array(solved)
+    else:
+        targets = np.vstack([heights, np.full(count, com_y)])
+
+        def evaluate(r1: np.ndarray, r2: np.ndarray):
+            return newton(np.vstack([r1, r2]), targets, phi)
+        with np.errstate(all="ignore"):                # a singular step: inf, then a failure
+            r, residual = _newton(evaluate, guess[:, 0], guess[:, 1], _ON_VECTORS)
+        if r is not None:
+            return np.column_stack(r)
+        worst = np.maximum(np.abs(residual[0]), np.abs(residual[1]))
+        failures.append((float(np.max(worst)), int(np.argmax(worst))))
+    worst = max(failures)[1]
     raise PostureError(f"the CoM path cannot be followed: inverse kinematics fails at sample "
                        f"{worst} (CoM height {heights[worst]:.6g} m, y = {com_y:.6g} m)")
+
+
+def _one_sample(newton: Columns, target: list[float], phi: float) -> Callable:
+    """``evaluate`` of :func:`_newton` on floats: one sample's CoM ``target`` [m] on tilt ``phi``."""
+    return lambda r1, r2: newton.one([r1, r2], target, [phi])
+
+
+#: How :func:`_newton` asks whether a test holds everywhere and whether values are finite, on
+#: Python floats and on numpy vectors.
+_ON_FLOATS: tuple[Callable, Callable] = (bool, math.isfinite)
+_ON_VECTORS: tuple[Callable, Callable] = (np.all, np.isfinite)
+
+
+def _newton(evaluate: Callable, r1: Any, r2: Any, on: tuple[Callable, Callable]
+            ) -> tuple[tuple[Any, Any] | None, Any]:
+    """Newton's iteration on the CoM residual from r = (θ3, θ5) = (``r1``, ``r2``): floats (one
+    sample, ``on`` = :data:`_ON_FLOATS`) or numpy vectors (every sample, iterated until all have
+    converged; :data:`_ON_VECTORS`).
+
+    ``evaluate(r1, r2)`` gives the residual (f1, f2) [m] and the 2×2 Jacobian J column-major
+    (J11, J21, J12, J22); each step solves J·Δr = f by Cramer's rule, the same operations on
+    floats and on vectors. Returns (r, None) once |f| ≤ :data:`_IK_TOLERANCE`, or (None, the last
+    residual) when the iteration fails (a singular step, a non-finite iterate, too many steps).
+    """
+    everywhere, finite = on
+    residual = None
+    for _ in range(_IK_MAX_ITERATIONS):
+        residual, (a, c, b, d) = evaluate(r1, r2)
+        f1, f2 = residual
+        if everywhere((abs(f1) <= _IK_TOLERANCE) & (abs(f2) <= _IK_TOLERANCE)):
+            return (r1, r2), None
+        det = a * d - b * c
+        try:
+            r1, r2 = r1 - (d * f1 - b * f2) / det, r2 - (a * f2 - c * f1) / det
+        except ZeroDivisionError:                      # floats: a singular Jacobian
+            break
+        if not everywhere(finite(r1) & finite(r2)):
+            break
+    return None, residual
 
 
 def _joint_rates(model: LegModel, phi: float, r: np.ndarray, law: ComLaw, t: np.ndarray,
@@ -210,7 +263,7 @@ class HeuristicPlan:
     def takeoff_time(self) -> float:
         return self.law.takeoff_time
 
-    @property
+    @functools.cached_property
     def heights(self) -> tuple[float, float]:
         """The CoM heights [m] of the ``start`` and ``end`` postures (at t0 and t_to)."""
         return self.law.start_height, float(self.law.height(np.array([self.law.takeoff_time]))[0])

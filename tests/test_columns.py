@@ -74,6 +74,28 @@ def test_sparse_outputs_operations_without_translation_and_nonfinite_values(coun
     assert np.array_equal(Columns(other)(xs, ys)[0], _casadi(other, (xs, ys), count)[0])
 
 
+def test_one_sample_in_plain_python_is_the_call_bit_for_bit(model):
+    """Columns.one (lists in, lists out) against the call on arrays: the model's evaluation, and
+    a sparse output with a division by zero (CasADi's inf and nan, by its own map)."""
+    rng = np.random.default_rng(7)
+    q, qd, qdd = (rng.uniform(-3.0, 3.0, (3, 4)) * scale for scale in (1.0, 10.0, 300.0))
+    columns = Columns(model._evaluate)
+    whole = columns(q, qd, qdd, 0.1234)[0]
+    for k in range(4):
+        one = columns.one(q[:, k].tolist(), qd[:, k].tolist(), qdd[:, k].tolist(), [0.1234])
+        assert len(one) == 1 and np.array_equal(np.array(one[0]), whole[:, k])
+    x, y = ca.SX.sym("x"), ca.SX.sym("y", 2)
+    sparse = ca.SX(3, 2)
+    sparse[0, 0], sparse[2, 1] = x * y[0], ca.sqrt(y[1]) / x
+    function = Columns(ca.Function("f", [x, y], [sparse, ca.vertcat(-y[0], x)]))
+    for xs in (0.5, 0.0):                                       # 0: inf and nan, from CasADi
+        one = function.one([xs], [0.3, 0.7])
+        call = function(np.array([[xs]]), np.array([[0.3], [0.7]]))
+        assert [len(v) for v in one] == [6, 2]
+        assert all(np.array_equal(np.array(a), b[:, 0], equal_nan=True)
+                   for a, b in zip(one, call, strict=True))
+
+
 def test_matrix_inputs_are_refused():
     m = ca.SX.sym("m", 2, 2)
     with pytest.raises(ValueError, match="input 0 is not a dense column vector"):

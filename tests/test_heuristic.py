@@ -10,7 +10,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import make_problem
-from jumpopt.heuristic import ComLaw, HeuristicPlan, plan_heuristic
+from jumpopt.columns import NUMPY_FROM
+from jumpopt.errors import PostureError
+from jumpopt.heuristic import ComLaw, HeuristicPlan, plan_heuristic, solve_inverse_kinematics
 
 
 @settings(max_examples=100, deadline=None)
@@ -55,6 +57,35 @@ def test_inverse_kinematics_follows_the_com_path(model, tilt, adjust):
     assert np.max(np.abs(com[:, 0] - plan.law.height(t))) <= 1e-10
     assert np.max(np.abs(com[:, 1] - problem.target_com_y)) <= 1e-10
     assert np.allclose(q[:, 1], -q[:, 2], atol=0, rtol=0)  # θ4 = −θ5
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(min_value=-math.pi / 18, max_value=math.pi / 18),
+       st.lists(st.floats(min_value=0.0, max_value=1.0), min_size=1, max_size=40))
+def test_inverse_kinematics_on_floats_and_on_vectors_agree(tilt, fractions):
+    """Below NUMPY_FROM instants the Newton iteration runs on floats one instant at a time, from
+    NUMPY_FROM on over numpy vectors of all of them: each instant's angles agree to the
+    iteration's tolerance and put the CoM on its path."""
+    plan = HeuristicPlan.build(make_problem(tilt=tilt))
+    t = plan.takeoff_time * np.array(fractions)
+    padding = np.linspace(0.0, plan.takeoff_time, NUMPY_FROM)
+    alone = plan.joint_angles(t)                                  # floats when len(t) < NUMPY_FROM
+    among = plan.joint_angles(np.concatenate([t, padding]))[:len(t)]      # always vectors
+    assert np.max(np.abs(alone - among)) <= 1e-11
+    for q in (alone, among):
+        com = plan.model.evaluate(q, np.zeros_like(q), np.zeros_like(q), plan.phi)["com"]
+        assert np.max(np.abs(com[:, 0] - plan.law.height(t))) <= 1e-12
+        assert np.max(np.abs(com[:, 1] - plan.com_y)) <= 1e-12
+
+
+@pytest.mark.parametrize("count", [1, 2 * NUMPY_FROM])          # on floats, on vectors
+def test_a_com_path_out_of_reach_is_a_posture_error_naming_the_sample(count):
+    plan = HeuristicPlan.build(make_problem())
+    heights = np.append(np.linspace(0.28, 0.3, count - 1), 2.0)   # 2 m: beyond the leg's reach
+    with pytest.raises(PostureError, match=rf"the CoM path cannot be followed: inverse "
+                       rf"kinematics fails at sample {count - 1} \(CoM height 2 m"):
+        solve_inverse_kinematics(plan.model, plan.phi, heights, plan.com_y, plan.start,
+                                 plan.end, plan.heights)
 
 
 def test_exact_rates_are_derivatives_of_the_angles():
