@@ -75,6 +75,11 @@ def process_pool(workers: int) -> Iterator[WorkerPool]:
         yield WorkerPool(submit=pool.submit, capacity=workers, watch=_unsticker(pool))
 
 
+def worker_count(workers: int | None) -> int:
+    """The number of workers a pool gets for ``workers`` (None: one per core)."""
+    return workers or os.cpu_count() or 1
+
+
 def _spawned_pool(workers: int) -> concurrent.futures.ProcessPoolExecutor:
     return concurrent.futures.ProcessPoolExecutor(
         max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
@@ -102,7 +107,7 @@ def workers_started_ahead(executor: str, workers: int | None, scheduler: str | N
     if executor != "process" or scheduler is not None or (workers is not None and workers < 1):
         yield
         return
-    count = workers or os.cpu_count() or 1
+    count = worker_count(workers)
     with single_threaded_children():
         pool = _spawned_pool(count)
         for _ in range(count):                    # one task each: the pool spawns them all now
@@ -258,7 +263,7 @@ def worker_pool(executor: str, workers: int | None, scheduler: str | None,
                            f"{list(EXECUTORS)}")
     if workers is not None and workers < 1:
         raise ProblemError(f"workers: must be at least 1, got {workers}")
-    count = workers or os.cpu_count() or 1
+    count = worker_count(workers)
     if executor == "serial":
         pool = serial_pool()
     elif executor == "dask":
