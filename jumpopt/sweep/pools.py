@@ -140,15 +140,21 @@ def _import_modules(names: tuple[str, ...]) -> None:
 
 
 def _stop(pool: concurrent.futures.ProcessPoolExecutor) -> None:
-    """Shut ``pool`` down without waiting for its workers to finish their imports (it reads the
-    executor's private ``_processes``; where it is missing, shutting down waits for them)."""
+    """Shut ``pool`` down without waiting for its workers to finish their imports: terminate
+    them and wait (at most :data:`STUCK_AFTER` seconds) until each is known to have ended. (It
+    reads the executor's private ``_processes``; where it is missing, shutting down waits for
+    the workers.) The executor's own thread reaps dead workers too, and when it reaps one first
+    this process's ``join`` returns before the exit code is recorded, hence the wait on it."""
     processes = list((getattr(pool, "_processes", None) or {}).values())
     pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
         if process.exitcode is None:
             process.terminate()
+    deadline = time.monotonic() + STUCK_AFTER
     for process in processes:
-        process.join(STUCK_AFTER)
+        process.join(max(0.0, deadline - time.monotonic()))
+        while process.exitcode is None and time.monotonic() < deadline:
+            time.sleep(0.005)
 
 
 def _unsticker(pool: concurrent.futures.ProcessPoolExecutor) -> Callable[[], None]:
