@@ -121,8 +121,9 @@ class Columns:
     def one(self, *inputs: list[float]) -> list[list[float]]:
         """One sample, in plain Python: each input as the list of its values, each output as the
         list of its values (flattened column-major, structural zeros included). The values of
-        :meth:`__call__` at that sample, bit for bit, without its conversions to and from numpy
-        (about 25 µs a call: the heuristic's Newton steps at a single instant)."""
+        :meth:`__call__` at that sample, bit for bit, without the call's conversions to and from
+        numpy: 9 µs instead of 30 µs for the heuristic's Newton function, whose steps at a single
+        instant run on floats."""
         if self._float is not None:
             nonzeros = [[0.0] * size for size in self._sizes]
             try:
