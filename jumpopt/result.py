@@ -248,10 +248,10 @@ def _read_solution(path: Path) -> dict[str, Any] | None:
     if not path.is_file():
         return None
     try:
-        solution = json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
         raise ResultError(f"{path}: not valid JSON ({exc})") from None
-    return check_solution(solution, path)
+    return check_solution(_json(text, path), path)
 
 
 def _nan_for_null(summary: dict[str, Any]) -> dict[str, Any]:
