@@ -10,7 +10,8 @@ reference:
   with an empty solver cache and with a filled one (a one-shot solve evaluates the MX graph, built
   in the process, so the cache holds only the robot model's functions for it), and
   the same problem with ``collocation.jit: true`` and a filled cache (loads the compiled library;
-  the one compile that fills it is not timed) (the whole jump as a process:
+  the one compile that fills it is not timed), and case 03 at a tilt of 1° from the heuristic's
+  plan and with ``--warm-start`` the result at 0° (the whole jump as a process:
   ``bench_whole_jump.py``);
 * in-process solver preparation for case 03 (N = 50, IPOPT): building a cold and a warm solver as
   before the cache (two ``nlpsol`` with ``expand``, each deriving its own functions) is the
@@ -106,14 +107,27 @@ def compiled_case(scratch: Path) -> Path:
     return path
 
 
+def neighbour_case(scratch: Path) -> Path:
+    """Case 03 at a tilt of 1°, as a problem file in ``scratch``."""
+    text = CASE.read_text(encoding="utf-8")
+    text = text.replace("robot: ../robots/", f"robot: {CASE.parent.parent / 'robots'}/")
+    path = scratch / "case03_1deg.yaml"
+    path.write_text(text.replace("\ntilt: 0\n", "\ntilt: 1 deg\n"), "utf-8")
+    return path
+
+
 def process_figures(scratch: Path, repeats: int, before: Path | None) -> dict[str, float]:
     python = sys.executable
     solve = [python, "-m", "jumpopt", "solve", str(CASE), "--out", str(scratch / "out")]
+    neighbour = [python, "-m", "jumpopt", "solve", str(neighbour_case(scratch)), "--out",
+                 str(scratch / "out_1deg")]
+    source = scratch / "case03_result"
     compiled = [python, "-m", "jumpopt", "solve", str(compiled_case(scratch)), "--out",
                 str(scratch / "out_jit")]
     filled = scratch / "filled"
     process_time(solve, filled)                                      # fill it once, untimed
     process_time(compiled, filled)
+    process_time(solve[:-1] + [str(source)], filled)               # the warm start, untimed
     counter = iter(range(10**6))
 
     def empty() -> Path:
@@ -130,6 +144,9 @@ def process_figures(scratch: Path, repeats: int, before: Path | None) -> dict[st
         "jumpopt solve case03 (jit), filled cache": lambda: process_time(compiled, filled),
         "jumpopt solve case03, filled cache, no bytecode cache": lambda: process_time(
             solve, filled, bytecode=False),
+        "jumpopt solve case03 at 1 deg, filled cache": lambda: process_time(neighbour, filled),
+        "same, --warm-start the 0 deg result": lambda: process_time(
+            neighbour + ["--warm-start", str(source)], filled),
     }
     if before is not None:
         before_filled = scratch / "before_filled"

@@ -10,6 +10,9 @@ from its ``summary.json``. ``--before CHECKOUT`` times the same problems with th
 earlier checkout (run from that folder, its own filled cache; e.g. ``git worktree add --detach
 /tmp/before 7172717``).
 
+``--warm`` adds the flat jump at a tilt of 1°, from the heuristic's plan and with ``--warm-start``
+the flat jump's result (a re-plan after a small change).
+
 ``--jit`` adds this code with ``collocation.jit: true``, its compiled library loaded from the solver
 cache (``--jit-cache``, default the user's: the one compile, about 80 s, is not timed and serves
 later runs).
@@ -33,9 +36,10 @@ REPO = Path(__file__).resolve().parents[1]
 TILTS = ("flat", "tilt_plus10deg", "tilt_minus10deg")
 
 
-def whole_jump_file(name: str, scratch: Path, checkout: Path, jit: bool = False) -> Path:
+def whole_jump_file(name: str, scratch: Path, checkout: Path, jit: bool = False,
+                    tilt: str | None = None) -> Path:
     """``problems/full_jump/NAME.yaml`` of ``checkout`` as a whole-jump problem in ``scratch``
-    (``jit``: with ``collocation.jit: true``)."""
+    (``jit``: with ``collocation.jit: true``; ``tilt``: at that tilt instead)."""
     source = checkout / "problems" / "full_jump" / f"{name}.yaml"
     lines = []
     for line in source.read_text(encoding="utf-8").splitlines():
@@ -45,8 +49,11 @@ def whole_jump_file(name: str, scratch: Path, checkout: Path, jit: bool = False)
             line = "phases: [pushoff, flight, landing]\nmethod: collocation"
             if jit:
                 line += "\ncollocation: {jit: true}"
+        elif line.startswith("tilt:") and tilt is not None:
+            line = f"tilt: {tilt}"
         lines.append(line)
-    path = scratch / f"{checkout.name}_{name}{'_jit' if jit else ''}.yaml"
+    suffix = ("_jit" if jit else "") + (f"_{tilt.replace(' ', '')}" if tilt else "")
+    path = scratch / f"{checkout.name}_{name}{suffix}.yaml"
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return path
 
@@ -73,6 +80,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--before", type=Path, help="a checkout of an earlier commit, timed too")
+    parser.add_argument("--warm", action="store_true",
+                        help="also the flat jump at 1 deg, from the heuristic and with "
+                             "--warm-start the 0 deg result")
     parser.add_argument("--jit", action="store_true",
                         help="also this code with collocation.jit: true (compiled evaluation)")
     parser.add_argument("--jit-cache", type=Path, default=None,
@@ -96,6 +106,19 @@ def main(argv: list[str] | None = None) -> int:
                 configurations[key] = (lambda c=command, k=cache, w=checkout:
                                        process_time(c, k, cwd=w))
                 notes[key] = iterations(scratch / f"out_{label}_{name}")
+        if args.warm:
+            source = scratch / "out_warm_source"
+            process_time(solve_command(whole_jump_file("flat", scratch, REPO), source),
+                         scratch / "cache_now")
+            for warm in (False, True):
+                out = scratch / f"out_1deg_{warm}"
+                command = solve_command(whole_jump_file("flat", scratch, REPO, tilt="1 deg"), out)
+                command += ["--warm-start", str(source)] if warm else []
+                process_time(command, scratch / "cache_now")        # untimed
+                key = ("jumpopt solve flat whole jump at 1 deg, now, filled cache"
+                       + (", --warm-start the 0 deg result" if warm else ""))
+                configurations[key] = lambda c=command: process_time(c, scratch / "cache_now")
+                notes[key] = iterations(out)
         if args.jit:
             cache = args.jit_cache or jit_cache_folder()
             for name in TILTS:

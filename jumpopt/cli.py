@@ -45,7 +45,8 @@ def _solve(args: argparse.Namespace) -> int:
     problem = load_problem(args.problem)
     if args.verbose:
         problem = with_overrides(problem, {"collocation.verbose": True}, str(args.problem))
-    result = with_verdict(make_planner(problem.method).solve(problem))
+    warm_start = None if args.warm_start is None else _warm_start(args, problem)
+    result = with_verdict(make_planner(problem.method).solve(problem, warm_start=warm_start))
     result.write(args.out)
     metrics = result.metrics
     print(f"{result.method}: {verdict_word(result)}; take-off {metrics.takeoff_time:.6f} s, "
@@ -53,6 +54,27 @@ def _solve(args: argparse.Namespace) -> int:
                                            metrics.peak_torque.to_dict().items())
           + f"; written to {args.out}")
     return report_verdict(result)
+
+
+def _warm_start(args: argparse.Namespace, problem):
+    """The :class:`~jumpopt.result.WarmStart` of ``--warm-start`` for ``problem``: a successful
+    collocation result's folder (ProblemError naming the folder otherwise)."""
+    from .errors import ResultError
+    from .result import WarmStart
+
+    option = f"--warm-start {args.warm_start}"
+    if problem.method != "collocation":
+        raise ProblemError(f"{option}: {args.problem} has method: {problem.method}, which plans "
+                           "directly; only method: collocation starts from an earlier result")
+    try:
+        warm_start = WarmStart.read(args.warm_start)
+    except ResultError as exc:
+        raise ProblemError(f"--warm-start: {exc}") from None
+    reason = warm_start.unusable()
+    if reason is not None:
+        raise ProblemError(f"{option}: {reason}; name the folder of a successful collocation "
+                           "result")
+    return warm_start
 
 
 def verdict_word(result) -> str:
@@ -356,10 +378,15 @@ def build_parser() -> argparse.ArgumentParser:
         "check)", description="Plan one problem, write trajectory.csv and summary.json (with the "
         "plan's verdict), print ok only when every check holds.", epilog="examples:\n  jumpopt "
         "solve paper:case01 --out out/case01\n  jumpopt solve my_jump.yaml --out out/mine "
-        "--verbose\n\n" + EXIT_CODES_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+        "--verbose\n  jumpopt solve my_jump_2deg.yaml --out out/2deg --warm-start out/mine"
+        "\n\n" + EXIT_CODES_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
     solve.add_argument("problem", help="problem YAML file, or a built-in name (jumpopt list)")
     solve.add_argument("--out", required=True, help="result folder to write")
     solve.add_argument("--verbose", action="store_true", help="show the NLP solver's output")
+    solve.add_argument("--warm-start", metavar="RESULT",
+                       help="start the optimizer from this earlier collocation result folder "
+                       "(a neighbouring problem's; its solution when the NLP is the same, else "
+                       "its motion): a re-solve after a small change takes a few iterations")
     solve.set_defaults(run=_solve)
 
     reproduce = commands.add_parser(

@@ -171,7 +171,10 @@ class CollocationPlanner:
         check_limits(problem, model, start)
         crouch = crouch_posture(problem, model) if "landing" in problem.phases else None
         started = time.perf_counter()
+        if isinstance(warm_start, PlanResult):
+            warm_start = WarmStart.of(warm_start)
         meshes, guess_source = self._initial_meshes(problem, warm_start)
+        started_from = _started_from(warm_start, guess_source)
         attempt = self._attempt(problem, meshes, start, crouch, plan, guess_source)
         settings = problem.collocation.refine
         rounds: list[dict] = []
@@ -211,19 +214,22 @@ class CollocationPlanner:
                                 for stage in attempt.transcription.stages},
                       "converged": bool(not note and (not rounds or rounds[-1]["ok"]))}
         return build_result(problem, model, attempt, message, elapsed, refinement,
-                            refined_ok=not note)
+                            refined_ok=not note, started_from=started_from)
 
-    def _initial_meshes(self, problem: JumpProblem, warm_start: PlanResult | WarmStart | None):
-        """The meshes to start on (a compatible warm start's, else the initial meshes) and the
-        guess: ``None`` (the heuristic), the warm start's solution (a dict) or its stage motions."""
+    def _initial_meshes(self, problem: JumpProblem, warm_start: WarmStart | None):
+        """The meshes to start on and the guess: ``None`` (the heuristic), the warm start's
+        solution (a dict) or its stage motions.
+
+        A warm start's meshes (perhaps refined) and solution are taken when it was planned with
+        the structure ``problem`` has on its initial meshes (the same knot counts among the
+        rest); otherwise its motions are sampled on ``problem``'s initial meshes, so that a
+        result always has the knots its problem asks for."""
         initial = initial_meshes(problem)
-        if isinstance(warm_start, PlanResult):
-            warm_start = WarmStart.of(warm_start)
-        if warm_start is None or not warm_start.success or warm_start.method != "collocation":
+        if warm_start is None or warm_start.unusable():
             return initial, None
         solution = warm_start.solution or {}
         meshes = solution.get("meshes")
-        if meshes and warm_start.phases == tuple(problem.phases):
+        if meshes and solution.get("initial_structure") == Structure.of(problem).key():
             candidate = tuple(Mesh(tuple(m)) for m in meshes)
             if Structure.of(problem, candidate).key() == solution.get("structure"):
                 return candidate, solution
@@ -522,9 +528,21 @@ def pushoff_trajectory(problem: JumpProblem, model: LegModel, interpolant: Stage
     return trajectory, probe, crossings
 
 
+def _started_from(warm_start: WarmStart | None, guess_source) -> dict[str, str | None] | None:
+    """What a solve started from, for its details (None: the heuristic's plan): the warm start's
+    problem hash and what of it the guess took, its NLP ``solution`` (the same structure) or its
+    ``stage motions`` (sampled on another mesh)."""
+    if guess_source is None or warm_start is None:
+        return None
+    used = "solution" if "x" in guess_source else "stage motions"
+    return {"problem_hash": warm_start.problem_hash, "guess": used}
+
+
 def build_result(problem: JumpProblem, model: LegModel, attempt: Attempt, message: str,
-                 elapsed: float, refinement: dict, refined_ok: bool = True) -> PlanResult:
-    """The :class:`PlanResult` of a solve: samples from the interpolants, metrics, statistics."""
+                 elapsed: float, refinement: dict, refined_ok: bool = True,
+                 started_from: dict[str, str | None] | None = None) -> PlanResult:
+    """The :class:`PlanResult` of a solve: samples from the interpolants, metrics, statistics;
+    ``started_from`` the warm start's record (:func:`_started_from`), None for the heuristic."""
     nlp, outcome = attempt.transcription, attempt.outcome
     interpolants = nlp.interpolants(outcome.x)
     pushoff = interpolants["pushoff"]
@@ -558,9 +576,10 @@ def build_result(problem: JumpProblem, model: LegModel, attempt: Attempt, messag
                  "structure": {"key": nlp.structure.key(), "knots": settings.knots,
                                "scheme": settings.scheme, "dynamics": settings.dynamics,
                                "solver": settings.solver, "jit": settings.jit},
-                 "refinement": refinement, "objective": weights},
+                 "refinement": refinement, "objective": weights, "warm_start": started_from},
         phases=phases,
-        solution={"structure": nlp.structure.key(), "success": outcome.success,
+        solution={"structure": nlp.structure.key(), "initial_structure": Structure.of(problem).key(),
+                  "success": outcome.success,
                   "meshes": [list(m) for m in nlp.structure.meshes],
                   "x": outcome.x.tolist(), "lam_g": outcome.lam_g.tolist(),
                   "lam_x": outcome.lam_x.tolist()},

@@ -113,7 +113,10 @@ SUMMARY_DOCS: list[tuple[str, str, str]] = [
                    "constraint_violation, times [s], warm_start, evaluation (graph, "
                    "expanded or compiled)"),
     ("details", "", "planner specific: the heuristic's CoM law; the optimizer's knots "
-                    "(t [s], q, qd, qdd, tau) and structure; the judged grid"),
+                    "(t [s], q, qd, qdd, tau), stages, structure, refinement and warm_start "
+                    "(the problem_hash of the result it started from and what of it the guess "
+                    "took, its solution or its stage motions; null: the heuristic's plan); the "
+                    "judged grid"),
     ("problem", "", "the problem as loaded, robot embedded (the fields above, SI, radians)"),
 ]
 

@@ -153,11 +153,7 @@ class PlanResult:
         for path in (summary_path, trajectory_path):
             if not path.is_file():
                 raise ResultError(f"{path}: missing from the result folder")
-        try:
-            summary_text = summary_path.read_text(encoding="utf-8")
-        except UnicodeDecodeError as exc:
-            raise ResultError(f"{summary_path}: not valid JSON ({exc})") from None
-        return cls.parse(summary_text, trajectory_path.read_text(encoding="utf-8"),
+        return cls.parse(_text(summary_path), trajectory_path.read_text(encoding="utf-8"),
                          _read_solution(folder / SOLUTION_FILE), folder)
 
     @classmethod
@@ -193,21 +189,25 @@ class PlanResult:
 class WarmStart:
     """What a collocation solve takes from an earlier result to start from: the result's
     ``method`` and ``success``, its problem's ``phases``, its ``stages`` (the planner details'
-    ``stages``: each stage's solved motion as data) and its raw NLP ``solution`` (primal and dual;
-    None when it has none). Built from a :class:`PlanResult` (:meth:`of`) or from the texts of its
-    ``summary.json`` and ``solution.json`` (:meth:`parse`), without its trajectory."""
+    ``stages``: each stage's solved motion as data), its raw NLP ``solution`` (primal and dual;
+    None when it has none) and the hash of its problem (``problem_hash``, as its summary gives it;
+    a plan started from it records it). Built from a :class:`PlanResult` (:meth:`of`), from the
+    texts of its ``summary.json`` and ``solution.json`` (:meth:`parse`), or from its folder
+    (:meth:`read`), without its trajectory."""
 
     method: str
     success: bool
     phases: tuple[str, ...]
     stages: dict[str, Any]
     solution: dict[str, Any] | None
+    problem_hash: str | None = None
 
     @classmethod
     def of(cls, result: PlanResult) -> WarmStart:
         return cls(method=result.method, success=result.success,
                    phases=tuple(result.problem.phases),
-                   stages=result.details.get("stages", {}), solution=result.solution)
+                   stages=result.details.get("stages", {}), solution=result.solution,
+                   problem_hash=result.problem.digest())
 
     @classmethod
     def parse(cls, summary_text: str, solution_text: str | None, folder: str | Path) -> WarmStart:
@@ -226,8 +226,31 @@ class WarmStart:
             raise ResultError(f"{summary_path}: problem.phases: must be a list of phase names")
         if not isinstance(stages, dict):
             raise ResultError(f"{summary_path}: details.stages: must be a mapping")
+        problem_hash = summary.get("problem_hash")
         return cls(method=summary["method"], success=summary["success"], phases=tuple(phases),
-                   stages=stages, solution=solution)
+                   stages=stages, solution=solution,
+                   problem_hash=problem_hash if isinstance(problem_hash, str) else None)
+
+    @classmethod
+    def read(cls, folder: str | Path) -> WarmStart:
+        """From a result folder (its ``summary.json``, and its ``solution.json`` when it has
+        one); :class:`ResultError` names a missing or bad file."""
+        folder = Path(folder)
+        if not folder.is_dir():
+            raise ResultError(f"{folder}: result folder not found")
+        summary_path, solution_path = folder / SUMMARY_FILE, folder / SOLUTION_FILE
+        if not summary_path.is_file():
+            raise ResultError(f"{summary_path}: missing from the result folder")
+        return cls.parse(_text(summary_path),
+                         _text(solution_path) if solution_path.is_file() else None, folder)
+
+    def unusable(self) -> str | None:
+        """Why a collocation solve cannot start from this result (None: it can)."""
+        if self.method != "collocation":
+            return f"it is a {self.method} plan, not a collocation one"
+        if not self.success:
+            return "its plan did not succeed"
+        return None
 
 
 def _json(text: str, path: Path) -> Any:
@@ -244,14 +267,18 @@ def check_solution(solution: Any, path: Path) -> dict[str, Any]:
     return solution
 
 
+def _text(path: Path) -> str:
+    """The text of the JSON file ``path`` (:class:`ResultError` when it is not UTF-8)."""
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ResultError(f"{path}: not valid JSON ({exc})") from None
+
+
 def _read_solution(path: Path) -> dict[str, Any] | None:
     if not path.is_file():
         return None
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise ResultError(f"{path}: not valid JSON ({exc})") from None
-    return check_solution(_json(text, path), path)
+    return check_solution(_json(_text(path), path), path)
 
 
 def _nan_for_null(summary: dict[str, Any]) -> dict[str, Any]:

@@ -298,6 +298,10 @@ def test_refinement_splits_where_the_dynamics_fail_between_the_knots(planner):
     single = planner.solve(with_overrides(problem, {"collocation.refine": False}))
     assert single.details["knots"]["t"] != result.details["knots"]["t"]
     assert single.details["refinement"]["rounds"] == []
+    # a neighbour planned on the same initial mesh starts on the refined one
+    neighbour = planner.solve(with_overrides(problem, {"tilt": "-6 deg"}), warm_start=result)
+    assert neighbour.details["warm_start"]["guess"] == "solution" and neighbour.solver["warm_start"]
+    assert neighbour.details["refinement"]["knots"]["pushoff"] >= refinement["knots"]["pushoff"]
 
 
 def test_a_tolerance_the_cap_cannot_reach_is_a_failed_result(planner):
@@ -379,3 +383,76 @@ def test_iterations_stay_flat_as_the_knots_grow(planner):
     result = planner.solve(problem)
     assert result.success, result.message
     assert result.solver["iterations"] <= 25
+
+
+def _problem_file(problem, path):
+    import yaml
+
+    path.write_text(yaml.safe_dump(problem.to_data()))
+    return str(path)
+
+
+def test_solve_starts_from_the_result_folder_it_is_given(planner, flat, tmp_path, capsys):
+    """``jumpopt solve --warm-start``: a neighbour's solution, a few iterations, the cold
+    optimum; the result records the problem it started from (a cold one: none)."""
+    flat.write(tmp_path / "flat")
+    neighbour = optimized(3, tilt="1 deg")
+    cold = planner.solve(neighbour)
+    code = main(["solve", _problem_file(neighbour, tmp_path / "p.yaml"), "--out",
+                 str(tmp_path / "warm"), "--warm-start", str(tmp_path / "flat")])
+    assert code == 0, capsys.readouterr().err
+    warm = PlanResult.read(tmp_path / "warm")
+    assert warm.details["warm_start"] == {"problem_hash": flat.problem.digest(),
+                                          "guess": "solution"}
+    assert cold.details["warm_start"] is None
+    assert warm.solver["iterations"] <= 5 < cold.solver["iterations"]
+    assert warm.solver["objective"] == pytest.approx(cold.solver["objective"], rel=1e-8)
+
+
+def test_a_warm_start_with_other_knots_gives_its_motion_on_the_problems_knots(planner, flat):
+    """The knot count the problem asks for wins over the warm start's (a sweep over knots)."""
+    result = planner.solve(optimized(3, **{"collocation.knots": 40}), warm_start=flat)
+    assert result.success and not result.solver["warm_start"]
+    assert result.details["refinement"]["knots"] == {"pushoff": 40}
+    assert result.details["warm_start"] == {"problem_hash": flat.problem.digest(),
+                                            "guess": "stage motions"}
+
+
+def _failed(folder):
+    summary = json.loads((folder / "summary.json").read_text())
+    summary.update(success=False, status="failed")
+    (folder / "summary.json").write_text(json.dumps(summary))
+
+
+@pytest.mark.parametrize("source, message", [
+    ("missing", r"--warm-start: \S+missing: result folder not found"),
+    ("empty", r"--warm-start: \S+summary\.json: missing from the result folder"),
+    ("heuristic", r"--warm-start \S+: it is a heuristic plan, not a collocation one; name the "
+                  r"folder of a successful collocation result"),
+    ("failed", r"--warm-start \S+: its plan did not succeed; name the folder"),
+])
+def test_a_warm_start_folder_that_cannot_serve_exits_2(flat, tmp_path, capsys, source, message):
+    folder = tmp_path / source
+    if source == "empty":
+        folder.mkdir()
+    elif source == "heuristic":
+        plan_heuristic(case_problem(3)).write(folder)
+    elif source == "failed":
+        flat.write(folder)
+        _failed(folder)
+    problem = _problem_file(optimized(3, tilt="1 deg"), tmp_path / "p.yaml")
+    code = main(["solve", problem, "--out", str(tmp_path / "out"), "--warm-start", str(folder)])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert __import__("re").search(message, err), err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_direct_planner_refuses_a_warm_start(flat, tmp_path, capsys):
+    flat.write(tmp_path / "flat")
+    problem = _problem_file(case_problem(3), tmp_path / "p.yaml")
+    code = main(["solve", problem, "--out", str(tmp_path / "out"), "--warm-start",
+                 str(tmp_path / "flat")])
+    err = capsys.readouterr().err
+    assert code == 2 and "has method: heuristic, which plans directly; only method: " \
+        "collocation starts from an earlier result" in err
