@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 import shlex
 
@@ -28,7 +29,10 @@ def test_the_tutorial_runs_as_written(tmp_path, monkeypatch, capsys):
         output = capsys.readouterr()
         assert code == int(expected), (command, output.err)
         ran += 1
-    assert ran == 6
+    assert ran == 7
+    replanned = json.loads((tmp_path / "out" / "6deg" / "summary.json").read_text())
+    assert replanned["details"]["warm_start"]["guess"] == "solution"
+    assert replanned["solver"]["iterations"] <= 6
     assert "ZMP lies" in (tmp_path / "out" / "heuristic" / "summary.json").read_text()
     import csv
 
