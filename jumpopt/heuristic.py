@@ -249,15 +249,13 @@ class HeuristicPlan:
 
     @classmethod
     def build(cls, problem: JumpProblem) -> HeuristicPlan:
-        model = leg_model(problem.robot)
-        phi, com_y = problem.tilt, problem.target_com_y
-        postures = [np.array([ankle_angle_for_com_y(model, phi, hip, com_y), hip])
-                    for hip in (problem.initial_hip_angle, problem.final_hip_angle)]
-        heights = [float(model.com(_REDUCED_TO_JOINTS @ r, phi)[0]) for r in postures]
-        law = ComLaw.solve(heights[1] - heights[0], problem.takeoff_velocity, model.gravity,
-                           heights[0])
-        return cls(model=model, phi=phi, com_y=com_y, law=law, start=postures[0],
-                   end=postures[1])
+        """The plan of ``problem``, built once per process for what it depends on (the robot, the
+        tilt, y_CoM, the two hip angles and the take-off speed): the judge of a heuristic result
+        then reuses the plan its planner built (1.9 ms a build, mostly the two postures' root
+        searches)."""
+        return _build_plan(problem.robot, problem.tilt, problem.target_com_y,
+                           problem.initial_hip_angle, problem.final_hip_angle,
+                           problem.takeoff_velocity)
 
     @property
     def takeoff_time(self) -> float:
@@ -288,6 +286,20 @@ class HeuristicPlan:
         step = t[1] - t[0]
         qd = backward_differences(q, step)
         return t, q, qd, backward_differences(qd, step)
+
+
+@functools.lru_cache(maxsize=16)
+def _build_plan(robot, phi: float, com_y: float, initial_hip: float, final_hip: float,
+                speed: float) -> HeuristicPlan:
+    model = leg_model(robot)
+    postures = [np.array([ankle_angle_for_com_y(model, phi, hip, com_y), hip])
+                for hip in (initial_hip, final_hip)]
+    heights = [float(model.com(_REDUCED_TO_JOINTS @ r, phi)[0]) for r in postures]
+    law = ComLaw.solve(heights[1] - heights[0], speed, model.gravity, heights[0])
+    for posture in postures:
+        posture.setflags(write=False)              # one plan serves every caller of its problem
+    return HeuristicPlan(model=model, phi=phi, com_y=com_y, law=law, start=postures[0],
+                         end=postures[1])
 
 
 def with_free_flight(model: LegModel, phi: float, pushoff: Trajectory, landing: Landing,

@@ -112,8 +112,9 @@ SUMMARY_DOCS: list[tuple[str, str, str]] = [
     ("solver", "", "solver statistics: status, iterations, objective and its terms, "
                    "constraint_violation, times [s], warm_start, evaluation (graph, "
                    "expanded or compiled)"),
-    ("details", "", "planner specific: the heuristic's CoM law; the optimizer's knots "
-                    "(t [s], q, qd, qdd, tau), stages, structure, refinement and warm_start "
+    ("details", "", "planner specific: the heuristic's CoM law; the optimizer's stages (each "
+                    "stage's knots: scheme, t [s], q, qd, qdd, tau, and qdd_mid, tau_mid for "
+                    "Hermite–Simpson), structure, refinement and warm_start "
                     "(the problem_hash of the result it started from and what of it the guess "
                     "took, its solution or its stage motions; null: the heuristic's plan); the "
                     "judged grid"),

@@ -52,7 +52,7 @@ def test_solution_meets_every_constraint_on_the_dense_grid(planner, model, case)
         assert low - 1e-9 <= tr.q[:, k].min() and tr.q[:, k].max() <= high + 1e-9
         assert np.abs(tr.qd[:, k]).max() <= link.limits.velocity * (1 + 1e-3)
         assert np.abs(tr.tau[:, k]).max() <= link.limits.torque * (1 + 1e-3)
-    knots = result.details["knots"]
+    knots = result.details["stages"]["pushoff"]
     steps = np.diff(knots["t"])
     rates = np.abs(np.diff(np.asarray(knots["tau"]), axis=0)) / steps[:, None]
     assert rates.max() <= settings.torque_rate_limit * (1 + 1e-6)
@@ -194,7 +194,7 @@ def test_actuator_envelope_is_respected(planner):
                 for k in range(3)}
     result = planner.solve(optimized(3, **envelope))
     assert result.success
-    knots = result.details["knots"]
+    knots = result.details["stages"]["pushoff"]
     tau, qd = np.abs(np.asarray(knots["tau"])), np.abs(np.asarray(knots["qd"]))
     assert np.all(tau <= 2.5 * (1 - qd / 15.0) + 1e-6)
 
@@ -296,7 +296,7 @@ def test_refinement_splits_where_the_dynamics_fail_between_the_knots(planner):
     steps = np.diff(result.details["stages"]["pushoff"]["t"])
     assert steps.max() > 1.5 * steps.min()
     single = planner.solve(with_overrides(problem, {"collocation.refine": False}))
-    assert single.details["knots"]["t"] != result.details["knots"]["t"]
+    assert single.details["stages"]["pushoff"]["t"] != result.details["stages"]["pushoff"]["t"]
     assert single.details["refinement"]["rounds"] == []
     # a neighbour planned on the same initial mesh starts on the refined one
     neighbour = planner.solve(with_overrides(problem, {"tilt": "-6 deg"}), warm_start=result)

@@ -115,7 +115,8 @@ def test_the_optimizer_gains_where_the_answer_is_known(with_optimizer):
 def test_the_optimizer_is_judged_between_its_knots(with_optimizer, model, tmp_path):
     """The knots alone under-report the peak-torque plan's torque: between them it needs more."""
     result = with_optimizer.result("optimized_peak")
-    knots = {k: np.asarray(v) for k, v in result.details["knots"].items()}
+    stage = result.details["stages"]["pushoff"]
+    knots = {k: np.asarray(stage[k]) for k in ("t", "q", "qd", "qdd")}
     at_knots = evaluate_samples(model, 0.0, knots["t"], knots["q"], knots["qd"], knots["qdd"])
     knot_peak = abs(at_knots.tau).max(axis=0)
     judged = result.metrics.max_abs_torque.to_array()

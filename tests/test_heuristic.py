@@ -199,3 +199,14 @@ def test_modes_agree_on_positions_and_differ_on_peaks():
     # the coarse backward differences under-report the ankle's peak torque (docs/reproduction.md)
     ratio = exact.metrics.peak_torque.ankle / paper.metrics.peak_torque.ankle
     assert 1.03 < ratio < 1.09
+
+
+def test_a_problems_plan_is_built_once_and_read_only():
+    """The judge of a heuristic result rebuilds the plan of its problem: it gets the planner's
+    own (built once per problem), whose postures no caller can change."""
+    problem = make_problem(tilt=math.radians(5))
+    plan = HeuristicPlan.build(problem)
+    assert HeuristicPlan.build(problem.model_copy()) is plan
+    assert HeuristicPlan.build(make_problem(tilt=math.radians(6))) is not plan
+    with pytest.raises(ValueError, match="read-only"):
+        plan.start[0] = 0.0
