@@ -11,7 +11,8 @@ earlier checkout (run from that folder, its own filled cache; e.g. ``git worktre
 /tmp/before 7172717``).
 
 ``--warm`` adds the flat jump at a tilt of 1°, from the heuristic's plan and with ``--warm-start``
-the flat jump's result (a re-plan after a small change).
+the flat jump's result (a re-plan after a small change); with ``--jit`` as well, the same re-plan
+compiled, from the compiled flat jump's result.
 
 ``--jit`` adds this code with ``collocation.jit: true``, its compiled library loaded from the solver
 cache (``--jit-cache``, default the user's: the one compile, about 80 s, is not timed and serves
@@ -126,6 +127,16 @@ def main(argv: list[str] | None = None) -> int:
                 command = solve_command(whole_jump_file(name, scratch, REPO, jit=True), out)
                 process_time(command, cache)        # compiles once per machine, untimed
                 key = f"jumpopt solve {name} whole jump, now, collocation.jit, compiled library cached"
+                configurations[key] = lambda c=command, k=cache: process_time(c, k)
+                notes[key] = iterations(out)
+            if args.warm:                    # the same structure as the flat jump: no compile
+                out = scratch / "out_jit_1deg_warm"
+                command = solve_command(whole_jump_file("flat", scratch, REPO, jit=True,
+                                                        tilt="1 deg"), out)
+                command += ["--warm-start", str(scratch / "out_jit_flat")]
+                process_time(command, cache)
+                key = ("jumpopt solve flat whole jump at 1 deg, now, collocation.jit, compiled "
+                       "library cached, --warm-start the 0 deg result")
                 configurations[key] = lambda c=command, k=cache: process_time(c, k)
                 notes[key] = iterations(out)
         medians = interleaved(configurations, args.repeats)

@@ -56,9 +56,16 @@ WARM_START_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-6, "mu_strat
                       "warm_start_bound_push": 1e-9, "warm_start_bound_frac": 1e-9,
                       "warm_start_slack_bound_push": 1e-9, "warm_start_slack_bound_frac": 1e-9,
                       "warm_start_mult_bound_push": 1e-9, "mumps_permuting_scaling": 0}
-#: IPOPT settings of a cold start (measured: ~14 iterations on the paper cases against ~40 with the
-#: defaults; benchmarks/bench_collocation.py).
-COLD_START_OPTIONS = {"mu_strategy": "adaptive", "bound_mult_init_method": "mu-based"}
+#: IPOPT settings of a cold start: the adaptive barrier strategy, bound multipliers from μ, and an
+#: initial μ of 1e-3 instead of IPOPT's 0.1. Measured on 43 push-offs and whole jumps that converge (the ten
+#: cases at −10°, 0° and +10°, other objectives, the actuator envelope, Hermite–Simpson, forward
+#: dynamics, N = 200 and 400, a refinement case, v_to = 1 m/s, the three whole jumps): 627
+#: iterations against 767 with μ0 = 0.1 (the 30 cases 365 against 460; N = 200: 13 against 23;
+#: N = 400: 13 against 18), the same optima to 2e-9 relative; 3e-3 and 3e-4 gave 616 and 668.
+#: Two problems that fail with either (tilt scenarios at ±2° on case 3, v_to = 1.2 m/s at −8°)
+#: still fail.
+COLD_START_OPTIONS = {"mu_strategy": "adaptive", "bound_mult_init_method": "mu-based",
+                      "mu_init": 1e-3}
 #: FATROP runs to a tenth of ``collocation.tolerance``: it measures complementarity unscaled and
 #: stops when its barrier parameter is about tol/11, so its objective lies above the optimum by
 #: that times the active bounds (about 600 at N = 1000: 5e-6 relative at 1e-8; 2e-7 at 1e-9).
