@@ -29,8 +29,10 @@ for p in flat tilt_plus10deg tilt_minus10deg; do
     --variant "optimized:method=collocation,phases=[pushoff,flight,landing]"
 done
 
-# Sweeps (docs/sweeps.md); the per-point folders are not committed
+# Sweeps (docs/sweeps.md); the per-point folders are not committed. Each sweep starts afresh: a
+# folder left by an earlier run would be resumed, its finished points kept, not planned again
 for s in paper_tilt optimizer_tilt tilt_speed; do
+  rm -rf results/sweeps/$s
   $J sweep problems/sweeps/$s.yaml --out results/sweeps/$s --workers 2 --quiet
 done
 
