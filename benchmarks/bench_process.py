@@ -98,22 +98,24 @@ def interleaved(configurations: dict[str, Callable[[], float]], repeats: int) ->
     return {name: statistics.median(values) for name, values in samples.items()}
 
 
-def compiled_case(scratch: Path) -> Path:
-    """Case 03 with ``collocation.jit: true``, as a problem file in ``scratch``."""
+def case_variant(scratch: Path, name: str, old: str, new: str) -> Path:
+    """Case 03 with the text ``old`` replaced by ``new``, as ``scratch/NAME.yaml`` (the robot by
+    absolute path)."""
     text = CASE.read_text(encoding="utf-8")
     text = text.replace("robot: ../robots/", f"robot: {CASE.parent.parent / 'robots'}/")
-    path = scratch / "case03_jit.yaml"
-    path.write_text(text.replace("\ncollocation:\n", "\ncollocation:\n  jit: true\n"), "utf-8")
+    path = scratch / f"{name}.yaml"
+    path.write_text(text.replace(old, new), "utf-8")
     return path
+
+
+def compiled_case(scratch: Path) -> Path:
+    """Case 03 with ``collocation.jit: true``."""
+    return case_variant(scratch, "case03_jit", "\ncollocation:\n", "\ncollocation:\n  jit: true\n")
 
 
 def neighbour_case(scratch: Path) -> Path:
-    """Case 03 at a tilt of 1°, as a problem file in ``scratch``."""
-    text = CASE.read_text(encoding="utf-8")
-    text = text.replace("robot: ../robots/", f"robot: {CASE.parent.parent / 'robots'}/")
-    path = scratch / "case03_1deg.yaml"
-    path.write_text(text.replace("\ntilt: 0\n", "\ntilt: 1 deg\n"), "utf-8")
-    return path
+    """Case 03 at a tilt of 1°."""
+    return case_variant(scratch, "case03_1deg", "\ntilt: 0\n", "\ntilt: 1 deg\n")
 
 
 def process_figures(scratch: Path, repeats: int, before: Path | None) -> dict[str, float]:
