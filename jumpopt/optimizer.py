@@ -57,11 +57,12 @@ WARM_START_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-6, "mu_strat
                       "warm_start_slack_bound_push": 1e-9, "warm_start_slack_bound_frac": 1e-9,
                       "warm_start_mult_bound_push": 1e-9, "mumps_permuting_scaling": 0}
 #: IPOPT settings of a cold start: the adaptive barrier strategy, bound multipliers from μ, and an
-#: initial μ of 1e-3 instead of IPOPT's 0.1. Measured on 43 push-offs and whole jumps that converge (the ten
-#: cases at −10°, 0° and +10°, other objectives, the actuator envelope, Hermite–Simpson, forward
-#: dynamics, N = 200 and 400, a refinement case, v_to = 1 m/s, the three whole jumps): 627
-#: iterations against 767 with μ0 = 0.1 (the 30 cases 365 against 460; N = 200: 13 against 23;
-#: N = 400: 13 against 18), the same optima to 2e-9 relative; 3e-3 and 3e-4 gave 616 and 668.
+#: initial μ of 1e-3 instead of IPOPT's 0.1. Measured on 43 push-offs and whole jumps that
+#: converge (the ten cases at −10°, 0° and +10°, other objectives, the actuator envelope,
+#: Hermite–Simpson, forward dynamics, N = 200 and 400, a refinement case, v_to = 1 m/s, the three
+#: whole jumps): 627 iterations against 767 with μ0 = 0.1 (the 30 cases 365 against 460;
+#: N = 200: 13 against 23; N = 400: 13 against 18), the same optima to 2e-9 relative; 3e-3 and
+#: 3e-4 gave 616 and 668.
 #: Two problems that fail with either (tilt scenarios at ±2° on case 3, v_to = 1.2 m/s at −8°)
 #: still fail.
 COLD_START_OPTIONS = {"mu_strategy": "adaptive", "bound_mult_init_method": "mu-based",
@@ -582,8 +583,8 @@ def build_result(problem: JumpProblem, model: LegModel, attempt: Attempt, messag
                                "solver": settings.solver, "jit": settings.jit},
                  "refinement": refinement, "objective": weights, "warm_start": started_from},
         phases=phases,
-        solution={"structure": nlp.structure.key(), "initial_structure": Structure.of(problem).key(),
-                  "success": outcome.success,
+        solution={"structure": nlp.structure.key(),
+                  "initial_structure": Structure.of(problem).key(), "success": outcome.success,
                   "meshes": [list(m) for m in nlp.structure.meshes],
                   "x": outcome.x.tolist(), "lam_g": outcome.lam_g.tolist(),
                   "lam_x": outcome.lam_x.tolist()},

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -444,7 +445,7 @@ def test_a_warm_start_folder_that_cannot_serve_exits_2(flat, tmp_path, capsys, s
     code = main(["solve", problem, "--out", str(tmp_path / "out"), "--warm-start", str(folder)])
     err = capsys.readouterr().err
     assert code == 2 and len(err.strip().splitlines()) == 1
-    assert __import__("re").search(message, err), err
+    assert re.search(message, err), err
     assert not (tmp_path / "out").exists()
 
 
