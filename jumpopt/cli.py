@@ -18,7 +18,7 @@ from pathlib import Path
 
 from . import __version__
 from . import commands as toolkit
-from .errors import JumpoptError, ProblemError
+from .errors import JumpoptError, ProblemError, ResultError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_VIOLATES = 0, 1, 2, 3
 #: A bug in jumpopt (an exception it did not expect): one line and the path of a log file.
@@ -59,7 +59,6 @@ def _solve(args: argparse.Namespace) -> int:
 def _warm_start(args: argparse.Namespace, problem):
     """The :class:`~jumpopt.result.WarmStart` of ``--warm-start`` for ``problem``: a successful
     collocation result's folder (ProblemError naming the folder otherwise)."""
-    from .errors import ResultError
     from .result import WarmStart
 
     option = f"--warm-start {args.warm_start}"

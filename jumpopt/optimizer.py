@@ -181,7 +181,8 @@ class CollocationPlanner:
         started = time.perf_counter()
         if isinstance(warm_start, PlanResult):
             warm_start = WarmStart.of(warm_start)
-        meshes, guess_source = self._initial_meshes(problem, warm_start)
+        initial_structure = Structure.of(problem).key()
+        meshes, guess_source = self._initial_meshes(problem, warm_start, initial_structure)
         started_from = _started_from(warm_start, guess_source)
         attempt = self._attempt(problem, meshes, start, crouch, plan, guess_source)
         settings = problem.collocation.refine
@@ -222,11 +223,14 @@ class CollocationPlanner:
                                 for stage in attempt.transcription.stages},
                       "converged": bool(not note and (not rounds or rounds[-1]["ok"]))}
         return build_result(problem, model, attempt, message, elapsed, refinement,
-                            refined_ok=not note, started_from=started_from)
+                            refined_ok=not note, started_from=started_from,
+                            initial_structure=initial_structure)
 
-    def _initial_meshes(self, problem: JumpProblem, warm_start: WarmStart | None):
+    def _initial_meshes(self, problem: JumpProblem, warm_start: WarmStart | None,
+                        initial_structure: str):
         """The meshes to start on and the guess: ``None`` (the heuristic), the warm start's
-        solution (a dict) or its stage motions.
+        solution (a dict) or its stage motions; ``initial_structure`` is the key of
+        ``problem``'s structure on its initial meshes.
 
         A warm start's meshes (perhaps refined) and solution are taken when it was planned with
         the structure ``problem`` has on its initial meshes (the same knot counts among the
@@ -237,7 +241,7 @@ class CollocationPlanner:
             return initial, None
         solution = warm_start.solution or {}
         meshes = solution.get("meshes")
-        if meshes and solution.get("initial_structure") == Structure.of(problem).key():
+        if meshes and solution.get("initial_structure") == initial_structure:
             candidate = tuple(Mesh(tuple(m)) for m in meshes)
             if Structure.of(problem, candidate).key() == solution.get("structure"):
                 return candidate, solution
@@ -547,9 +551,11 @@ def _started_from(warm_start: WarmStart | None, guess_source) -> dict[str, str |
 
 
 def build_result(problem: JumpProblem, model: LegModel, attempt: Attempt, message: str,
-                 elapsed: float, refinement: dict, refined_ok: bool = True,
+                 elapsed: float, refinement: dict, *, initial_structure: str,
+                 refined_ok: bool = True,
                  started_from: dict[str, str | None] | None = None) -> PlanResult:
     """The :class:`PlanResult` of a solve: samples from the interpolants, metrics, statistics;
+    ``initial_structure`` the key of the problem's structure on its initial meshes;
     ``started_from`` the warm start's record (:func:`_started_from`), None for the heuristic."""
     nlp, outcome = attempt.transcription, attempt.outcome
     interpolants = nlp.interpolants(outcome.x)
@@ -584,7 +590,7 @@ def build_result(problem: JumpProblem, model: LegModel, attempt: Attempt, messag
                  "refinement": refinement, "objective": weights, "warm_start": started_from},
         phases=phases,
         solution={"structure": nlp.structure.key(),
-                  "initial_structure": Structure.of(problem).key(), "success": outcome.success,
+                  "initial_structure": initial_structure, "success": outcome.success,
                   "meshes": [list(m) for m in nlp.structure.meshes],
                   "x": outcome.x.tolist(), "lam_g": outcome.lam_g.tolist(),
                   "lam_x": outcome.lam_x.tolist()},
