@@ -15,7 +15,9 @@ import contextlib
 import csv
 import ctypes
 import errno
+import functools
 import io
+import itertools
 import json
 import math
 import os
@@ -25,6 +27,9 @@ import threading
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
+
+import numpy as np
+import orjson
 
 from .errors import OutputError
 
@@ -149,6 +154,62 @@ def write_new(path: str | Path, text: str) -> None:
         os.fsync(stream.fileno())
 
 
+#: The magnitudes whose shortest round-trip text orjson writes as :func:`repr` does: decimal
+#: notation in [1e-4, 1e16), zero of either sign, and exponent notation with a two- or
+#: three-digit exponent below 1e-9. Elsewhere the two differ (orjson writes ``0.00001`` for
+#: 1e-05 and ``1e-7`` for 1e-07; ``1e16`` or ``1e+16`` for 1e+16, by version; ``null``
+#: for NaN), and repr formats the number.
+_ORJSON_AS_REPR = (1e-4, 1e16, 1e-9)
+#: Numbers of every kind :data:`_ORJSON_AS_REPR` trusts, checked once against repr
+#: (:func:`_orjson_agrees`) before orjson formats anything.
+_PROBES = (0.1, -1234.5678, 1e-4, 9999999999999998.0, 123456789.0, 0.0, -0.0, 1.5e-10,
+           -2.2250738585072014e-308, 5e-324, 1e-300)
+#: From this many numbers on, :func:`json_text` formats a list with :func:`number_texts` (each call
+#: costs about 17 µs, repr about 1 µs a number).
+ORJSON_FROM = 24
+
+
+@functools.cache
+def _orjson_agrees() -> bool:
+    """Whether this orjson writes :data:`_PROBES` as repr does (else repr formats everything)."""
+    return orjson.dumps(list(_PROBES)).decode() == "[" + ",".join(map(repr, _PROBES)) + "]"
+
+
+def number_texts(values: Any) -> list[str]:
+    """``repr`` of each number of ``values`` (a flat sequence of Python floats and ints, or a 1-D
+    float64 array), character for character, about 8 times faster than :func:`repr`.
+
+    repr's shortest round-trip digits are written by orjson (C code of the Ryū kind: 0.54 ms
+    against 4.4 ms for 4,221 floats) wherever it formats them as repr does
+    (:data:`_ORJSON_AS_REPR`), and by repr elsewhere; ``tests/test_files.py`` checks the two
+    against each other on random doubles of every exponent. A sequence orjson cannot write (an
+    int beyond 64 bits), and every sequence if this orjson formats :data:`_PROBES` otherwise, is
+    written by repr alone.
+    """
+    try:
+        if not _orjson_agrees():
+            raise TypeError("orjson formats numbers otherwise")
+        if isinstance(values, np.ndarray):
+            array = np.ascontiguousarray(values, dtype=np.float64)
+            text = orjson.dumps(array, option=orjson.OPT_SERIALIZE_NUMPY)
+            exact: Any = array.tolist()
+        else:
+            text, exact = orjson.dumps(values), values
+            array = np.asarray(values, dtype=np.float64)
+    except (TypeError, OverflowError):          # orjson.JSONEncodeError is a TypeError
+        exact = values.astype(np.float64).tolist() if isinstance(values, np.ndarray) else values
+        return [repr(value) for value in exact]
+    if array.size == 0:
+        return []
+    texts = text.decode()[1:-1].split(",")
+    magnitude = np.abs(array)
+    low, high, tiny = _ORJSON_AS_REPR
+    as_repr = ((magnitude >= low) & (magnitude < high)) | (magnitude < tiny)
+    for index in np.flatnonzero(~as_repr).tolist():
+        texts[index] = repr(exact[index])
+    return texts
+
+
 def json_text(data: Any) -> str:
     """``data`` as the indented JSON text that :func:`write_json` writes (NaN as null).
 
@@ -213,11 +274,14 @@ def _indented(value: Any, newline: str, parts: list[str]) -> None:
             parts.append("[]")
             return
         inner = newline + "  "
-        if set(map(type, value)) in _NUMBER_TYPES:
-            texts = list(map(repr, value))
-            if not ("nan" in texts or "inf" in texts or "-inf" in texts):
-                parts.append("[" + inner + ("," + inner).join(texts) + newline + "]")
+        types = set(map(type, value))
+        if types in _NUMBER_TYPES:
+            texts = number_texts(value) if len(value) >= ORJSON_FROM else list(map(repr, value))
+            if _finite(texts):
+                parts.append(_number_list(texts, newline))
                 return
+        elif types <= {list, tuple} and _float_matrix(value, newline, parts):
+            return
         parts.append("[")
         separator = inner
         for item in value:
@@ -237,6 +301,38 @@ def _indented(value: Any, newline: str, parts: list[str]) -> None:
         _indented(value.item(), newline, parts)
     else:
         raise _Unusual
+
+
+def _finite(texts: list[str]) -> bool:
+    return not ("nan" in texts or "inf" in texts or "-inf" in texts)
+
+
+def _number_list(texts: list[str], newline: str) -> str:
+    """The indented JSON text of a list of numbers, given their texts."""
+    inner = newline + "  "
+    return "[" + inner + ("," + inner).join(texts) + newline + "]"
+
+
+def _float_matrix(rows: list | tuple, newline: str, parts: list[str]) -> bool:
+    """Append the JSON text of ``rows``, equally long lists of finite floats (a stage's angles
+    per knot), formatting all their numbers in one :func:`number_texts` call; False, appending
+    nothing, for any other list or one of fewer than :data:`ORJSON_FROM` numbers."""
+    width = len(rows[0])
+    if width == 0 or width * len(rows) < ORJSON_FROM or any(len(row) != width for row in rows) \
+            or set(map(type, itertools.chain.from_iterable(rows))) != {float}:
+        return False
+    texts = number_texts(np.array(rows, dtype=np.float64).ravel())
+    if not _finite(texts):
+        return False
+    inner = newline + "  "
+    parts.append("[")
+    separator = inner
+    for start in range(0, len(texts), width):
+        parts.append(separator)
+        parts.append(_number_list(texts[start:start + width], inner))
+        separator = "," + inner
+    parts.append(newline + "]")
+    return True
 
 
 # -- folders ------------------------------------------------------------------------------------

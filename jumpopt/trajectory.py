@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import ResultError
+from .fileio import number_texts
 from .robot import JOINTS
 
 #: Characters that make :mod:`csv`'s writer quote a field (its delimiter, quote and line breaks).
@@ -119,15 +120,17 @@ class Trajectory:
         blocks = [np.column_stack([columns[name] for name in CSV_COLUMNS])]
         if self.foot is not None:
             blocks.append(np.asarray(self.foot, dtype=float))
-        numbers = np.hstack(blocks).astype(float).tolist()     # Python floats: repr round-trips
+        numbers = np.hstack(blocks).astype(float)
+        width = numbers.shape[1]
+        texts = number_texts(numbers.ravel())               # repr's text: it round-trips
+        rows = [texts[start:start + width] for start in range(0, len(texts), width)]
         if self.phase is not None and any(_CSV_SPECIAL & set(label) for label in set(self.phase)):
             buffer = io.StringIO()
             writer = csv.writer(buffer, lineterminator="\n")
             writer.writerow(header)
-            writer.writerows([[*map(repr, row), label]
-                              for row, label in zip(numbers, self.phase, strict=True)])
+            writer.writerows([[*row, label] for row, label in zip(rows, self.phase, strict=True)])
             return buffer.getvalue()
-        lines = [",".join(map(repr, row)) for row in numbers]
+        lines = [",".join(row) for row in rows]
         if self.phase is not None:
             lines = [f"{line},{label}" for line, label in zip(lines, self.phase, strict=True)]
         return "\n".join([",".join(header), *lines]) + "\n"

@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 from conftest import PROBLEMS, make_problem
 from jumpopt.cli import main
 from jumpopt.errors import OutputError, ProblemError, ResultError
-from jumpopt.fileio import TEMPORARY_PREFIX, json_text
+from jumpopt.fileio import TEMPORARY_PREFIX, json_text, number_texts
 from jumpopt.planners import make_planner
 from jumpopt.result import SUMMARY_FILE, TRAJECTORY_FILE, PlanResult, text_digest
 from jumpopt.sweep import sweep_from_data
@@ -303,6 +303,38 @@ _VALUES = st.recursive(_SCALARS, lambda inner: (
 @given(_VALUES)
 def test_json_text_is_pythons_indented_json_character_for_character(data):
     assert json_text(data) == _reference_json(data)
+
+
+def test_number_texts_are_repr_on_doubles_of_every_exponent():
+    """orjson writes most of the digits: 100,000 random bit patterns (every exponent, subnormals,
+    NaN payloads), the edges of its range and zero's sign give repr's text, as a list and as an
+    array; ints beyond 64 bits, which orjson refuses, too."""
+    rng = np.random.default_rng(7)
+    bits = rng.integers(0, 2**63, size=100_000, dtype=np.uint64) * np.uint64(2) \
+        + rng.integers(0, 2, size=100_000, dtype=np.uint64)
+    edges = [0.0, -0.0, 1e-4, -1e-4, np.nextafter(1e-4, 0), 1e16, np.nextafter(1e16, 0), -1e16,
+             5e-324, 1.7976931348623157e308, math.inf, -math.inf, math.nan, 1.0, 100.0, 0.1]
+    values = np.concatenate([bits.view(np.float64), edges,
+                             rng.normal(size=20_000) * 10.0 ** rng.uniform(-8, 20, 20_000)])
+    expected = [repr(float(v)) for v in values]
+    assert number_texts(values) == expected
+    assert number_texts(values.tolist()) == expected
+    assert number_texts([3, -2**70, 10**17, 0.5]) == ["3", repr(-2**70), repr(10**17), "0.5"]
+    assert number_texts([]) == [] and number_texts(np.zeros(0)) == []
+
+
+def test_number_texts_fall_back_to_repr_when_orjson_formats_otherwise(monkeypatch):
+    """An orjson that writes the probe numbers otherwise than repr formats nothing."""
+    from jumpopt import fileio
+
+    monkeypatch.setattr(fileio.orjson, "dumps", lambda *args, **kwargs: b"[1,2]")
+    fileio._orjson_agrees.cache_clear()
+    try:
+        values = np.linspace(0.1, 1.0, 30)
+        assert number_texts(values) == [repr(float(v)) for v in values]
+        assert json_text({"x": values.tolist()}) == _reference_json({"x": values.tolist()})
+    finally:
+        fileio._orjson_agrees.cache_clear()
 
 
 def test_json_text_leaves_what_json_refuses_to_pythons_encoder():
