@@ -540,20 +540,23 @@ def pushoff_trajectory(problem: JumpProblem, model: LegModel, interpolant: Stage
     return trajectory, probe, crossings
 
 
-def _started_from(warm_start: WarmStart | None, guess_source) -> dict[str, str | None] | None:
+def _started_from(warm_start: WarmStart | None, guess_source) -> dict[str, Any] | None:
     """What a solve started from, for its details (None: the heuristic's plan): the warm start's
-    problem hash and what of it the guess took, its NLP ``solution`` (the same structure) or its
-    ``stage motions`` (sampled on another mesh)."""
+    problem hash, what of it the guess took, its NLP ``solution`` (the same structure) or its
+    ``stage motions`` (sampled on another mesh), and the ``predictor`` that moved that solution
+    (:meth:`WarmStart.extrapolated`: the farther neighbour's problem hash and the factor; None
+    when the solution was taken as it is or not at all)."""
     if guess_source is None or warm_start is None:
         return None
     used = "solution" if "x" in guess_source else "stage motions"
-    return {"problem_hash": warm_start.problem_hash, "guess": used}
+    return {"problem_hash": warm_start.problem_hash, "guess": used,
+            "predictor": warm_start.predictor if used == "solution" else None}
 
 
 def build_result(problem: JumpProblem, model: LegModel, attempt: Attempt, message: str,
                  elapsed: float, refinement: dict, *, initial_structure: str,
                  refined_ok: bool = True,
-                 started_from: dict[str, str | None] | None = None) -> PlanResult:
+                 started_from: dict[str, Any] | None = None) -> PlanResult:
     """The :class:`PlanResult` of a solve: samples from the interpolants, metrics, statistics;
     ``initial_structure`` the key of the problem's structure on its initial meshes;
     ``started_from`` the warm start's record (:func:`_started_from`), None for the heuristic."""

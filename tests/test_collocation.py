@@ -404,7 +404,7 @@ def test_solve_starts_from_the_result_folder_it_is_given(planner, flat, tmp_path
     assert code == 0, capsys.readouterr().err
     warm = PlanResult.read(tmp_path / "warm")
     assert warm.details["warm_start"] == {"problem_hash": flat.problem.digest(),
-                                          "guess": "solution"}
+                                          "guess": "solution", "predictor": None}
     assert cold.details["warm_start"] is None
     assert warm.solver["iterations"] <= 5 < cold.solver["iterations"]
     assert warm.solver["objective"] == pytest.approx(cold.solver["objective"], rel=1e-8)
@@ -416,7 +416,7 @@ def test_a_warm_start_with_other_knots_gives_its_motion_on_the_problems_knots(pl
     assert result.success and not result.solver["warm_start"]
     assert result.details["refinement"]["knots"] == {"pushoff": 40}
     assert result.details["warm_start"] == {"problem_hash": flat.problem.digest(),
-                                            "guess": "stage motions"}
+                                            "guess": "stage motions", "predictor": None}
 
 
 def _failed(folder):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import json
 import math
@@ -142,3 +143,31 @@ def test_the_csv_text_is_the_csv_writers(count, seed, foot, labels):
         zmp_y=block(count), momentum=block(count), grf_normal=block(count),
         grf_tangential=block(count), foot=block(count, 3) if foot else None, phase=phase)
     assert trajectory.to_csv() == _csv_writer_text(trajectory)
+
+
+def _warm(x, structure="s", **solution):
+    from jumpopt.result import WarmStart
+
+    values = {"x": x, "lam_g": [2 * v for v in x], "lam_x": [-v for v in x],
+              "structure": structure, "initial_structure": structure, **solution}
+    return WarmStart(method="collocation", success=True, phases=("pushoff",), stages={},
+                     solution=values, problem_hash=f"hash of {x}")
+
+
+def test_a_warm_start_extrapolates_primal_and_duals_along_the_secant():
+    near, far = _warm([1.0, 2.0]), _warm([0.5, 2.5])
+    moved = near.extrapolated(far, 2.0)
+    assert moved.solution["x"] == [2.0, 1.0]
+    assert moved.solution["lam_g"] == [4.0, 2.0] and moved.solution["lam_x"] == [-2.0, -1.0]
+    assert moved.solution["structure"] == "s" and moved.problem_hash == near.problem_hash
+    assert moved.predictor == {"problem_hash": far.problem_hash, "factor": 2.0}
+    assert near.predictor is None and near.solution["x"] == [1.0, 2.0]
+
+
+def test_a_warm_start_does_not_extrapolate_across_nlps():
+    near = _warm([1.0, 2.0])
+    for far in (_warm([1.0, 2.0], structure="other"), _warm([1.0, 2.0, 3.0]),
+                _warm([1.0, 2.0], initial_structure="other")):
+        assert near.extrapolated(far, 1.0) is near
+    assert near.extrapolated(near, math.nan) is near
+    assert near.extrapolated(dataclasses.replace(near, solution=None), 1.0) is near

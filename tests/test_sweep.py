@@ -24,7 +24,7 @@ from jumpopt.errors import ProblemError
 from jumpopt.result import PlanResult
 from jumpopt.sweep import is_angle_field, load_sweep, run_sweep, sweep_from_data
 from jumpopt.sweep.pools import worker_pool
-from jumpopt.sweep.runner import ContinuationScheduler, worker_environment
+from jumpopt.sweep.runner import ContinuationScheduler, predictor_factor, worker_environment
 from jumpopt.sweep.store import RECORD_FILE, PointRecord
 
 ROBOT = str(PROBLEMS / "robots" / "miyadaira2018.yaml")
@@ -190,9 +190,9 @@ def test_a_folder_holding_another_sweep_is_refused(tmp_path):
 
 
 # -- continuation ------------------------------------------------------------------------------
-def chain_sweep(count=7, axes=None):
+def chain_sweep(count=7, axes=None, **fields):
     axes = axes or [{"field": "tilt", "values": {"start": -0.1, "stop": 0.1, "num": count}}]
-    return sweep_from_data(sweep_data(axes, variants=["heuristic"]), "chain.yaml")
+    return sweep_from_data(sweep_data(axes, variants=["heuristic"], **fields), "chain.yaml")
 
 
 def test_one_worker_walks_the_chain_warm_starting_from_the_previous_point():
@@ -235,6 +235,43 @@ def test_chains_run_along_the_first_axis_and_resume_from_done_points():
 
 
 # -- running -----------------------------------------------------------------------------------
+def test_the_predictor_takes_the_neighbour_beyond_the_warm_start():
+    sweep = chain_sweep()
+    scheduler = ContinuationScheduler(sweep, {})
+    pairs = []
+    while (key := scheduler.next_task()) is not None:
+        warm = scheduler.warm_start(key)
+        pairs.append(scheduler.predictor(key, warm) if warm else None)
+        scheduler.finish(key, usable=key[1] != 3)               # point 3 failed
+    # 4 starts from 2 (3 failed), moved along 1 -> 2; 5 from 4 alone (3 beyond it failed)
+    assert pairs == [None, None, ("heuristic", 0), ("heuristic", 1), ("heuristic", 1), None,
+                     ("heuristic", 4)]
+    backwards = ContinuationScheduler(sweep, {})
+    backwards.next_task()                                          # 0, left running
+    backwards.finish(backwards.next_task(), usable=True)          # 6
+    backwards.finish(backwards.next_task(), usable=True)          # 5, from 6
+    fourth = backwards.next_task()
+    assert fourth[1] == 4 and backwards.predictor(fourth, ("heuristic", 5)) == ("heuristic", 6)
+
+
+def test_the_predictor_factor_needs_numbers_on_one_line():
+    line = chain_sweep(axes=[{"field": "tilt", "values": [0.0, 0.1, 0.3]}])
+    assert predictor_factor(line, ("heuristic", 2), ("heuristic", 1), ("heuristic", 0)) == \
+        pytest.approx(2.0)
+    assert predictor_factor(line, ("heuristic", 0), ("heuristic", 1), ("heuristic", 2)) == \
+        pytest.approx(0.5)
+    zipped = [{"field": "tilt", "values": [0.0, 0.1, 0.2]},
+              {"field": "takeoff_velocity", "values": [0.4, 0.5, 0.6]}]
+    assert predictor_factor(chain_sweep(axes=zipped, combine="zip"), ("heuristic", 2),
+                            ("heuristic", 1), ("heuristic", 0)) == pytest.approx(1.0)
+    zipped[1]["values"] = [0.4, 0.5, 0.7]                         # not in proportion
+    assert predictor_factor(chain_sweep(axes=zipped, combine="zip"), ("heuristic", 2),
+                            ("heuristic", 1), ("heuristic", 0)) is None
+    names = chain_sweep(axes=[{"field": "collocation.scheme",
+                               "values": ["trapezoidal", "hermite_simpson", "trapezoidal"]}])
+    assert predictor_factor(names, ("heuristic", 2), ("heuristic", 1), ("heuristic", 0)) is None
+
+
 def test_spawned_workers_import_this_jumpopt():
     with worker_pool("process", 2, None) as pool:
         environments = [pool.submit(worker_environment).result() for _ in range(2)]
@@ -382,6 +419,63 @@ def test_warm_started_continuation_takes_fewer_iterations_than_cold(tmp_path):
         assert w.row["solver.iterations"] <= 10 and w.row["solver.iterations"] < \
             c.row["solver.iterations"] - 3
         assert w.row["solver.objective"] == pytest.approx(c.row["solver.objective"], rel=1e-6)
+
+
+def _tilt_chain(count):
+    data = sweep_data([{"field": "tilt", "values": {"start": "-1 deg", "stop": "1 deg",
+                                                     "num": count}}], variants=["optimized"])
+    return sweep_from_data(data, "predictor.yaml")
+
+
+def _point(folder, k):
+    return PlanResult.read(folder / "points" / "optimized" / f"{k:04d}")
+
+
+def test_the_secant_predictor_cuts_the_iterations_and_keeps_the_optimum(tmp_path, monkeypatch):
+    """A point with two finished neighbours on one side starts from their secant: measured 1
+    iteration instead of 3 at these 0.5° steps, the objective the same to IPOPT's tolerance."""
+    from jumpopt.sweep import runner
+
+    sweep = _tilt_chain(5)
+    predicted = run_sweep(sweep, tmp_path / "predicted", executor="serial", figures=False)
+    monkeypatch.setattr(runner, "predictor_factor", lambda *args: None)
+    run_sweep(sweep, tmp_path / "plain", executor="serial", figures=False)
+    for k in range(2, 5):
+        moved, taken = _point(tmp_path / "predicted", k), _point(tmp_path / "plain", k)
+        assert moved.details["warm_start"]["predictor"] == {
+            "problem_hash": sweep.problems[("optimized", k - 2)].digest(),
+            "factor": pytest.approx(1.0)}
+        assert taken.details["warm_start"]["predictor"] is None
+        assert moved.solver["iterations"] < taken.solver["iterations"]
+        assert moved.solver["objective"] == pytest.approx(taken.solver["objective"], rel=1e-7)
+        assert predicted.records[("optimized", k)].outcome == "ok"
+
+
+def test_a_point_the_predictor_fails_is_solved_again_from_its_neighbour(tmp_path, monkeypatch):
+    from dataclasses import replace
+
+    from jumpopt.sweep import runner
+
+    session = runner.planner_session("collocation")
+    solve, predicted = session.solve, []
+
+    def failing_with_a_predictor(problem, warm_start=None):
+        result = solve(problem, warm_start=warm_start)
+        if warm_start is not None and warm_start.predictor:
+            predicted.append(problem.tilt)
+            return replace(result, success=False, status="failed")
+        return result
+
+    monkeypatch.setattr(session, "solve", failing_with_a_predictor)
+    sweep = _tilt_chain(4)
+    result = run_sweep(sweep, tmp_path / "s", executor="serial", figures=False)
+    assert predicted == [sweep.problems[("optimized", k)].tilt for k in (2, 3)]
+    assert _point(tmp_path / "s", 0).details["warm_start"] is None
+    for k in range(1, 4):
+        assert result.records[("optimized", k)].outcome == "ok"
+        assert _point(tmp_path / "s", k).details["warm_start"] == {
+            "problem_hash": sweep.problems[("optimized", k - 1)].digest(), "guess": "solution",
+            "predictor": None}
 
 
 def test_a_killed_sweep_resumes_with_one_result_per_point(tmp_path):

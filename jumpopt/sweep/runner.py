@@ -3,7 +3,8 @@
 Only plain data crosses a process boundary. A task sent to a worker is a dict: the variant name,
 the point index, the problem as :meth:`~jumpopt.problem.JumpProblem.to_data`, and optionally the
 warm start as the texts of a finished neighbour's ``summary.json`` and ``solution.json``
-(:data:`WARM_START_FILES`; :class:`~jumpopt.result.WarmStart` reads them). The worker answers
+(:data:`WARM_START_FILES`; :class:`~jumpopt.result.WarmStart` reads them), with those of the
+predictor's farther neighbour and its factor. The worker answers
 with a dict: the outcome, the texts of the result's files (``trajectory.csv``, ``summary.json``,
 ``solution.json``, encoded in the worker as :meth:`PlanResult.write` would), its flat row and the
 limit check. The parent alone writes the output folder, so the workers of a remote Dask cluster
@@ -18,7 +19,11 @@ first axis form a chain. The next task given to a free worker is, in order of pr
 pending point next to a finished point of its chain; the first point of a chain not yet started;
 else the pending point farthest from any finished or running point of its chain (a new seed, so
 two workers can extend one chain from both ends). Each task starts from the nearest finished,
-successful point of its chain (``warm_start``), or cold when there is none.
+successful point of its chain (``warm_start``), or cold when there is none. When the point one
+step beyond that neighbour is finished and successful too, and the swept values of the three
+lie on one line, the task carries it as well: the worker moves the neighbour's NLP solution along
+their secant (:meth:`~jumpopt.result.WarmStart.extrapolated`, continuation's predictor step), and
+solves the point again from the neighbour as it is if that start fails.
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ from __future__ import annotations
 import collections
 import concurrent.futures
 import functools
+import math
 import os
 import socket
 import time
@@ -102,11 +108,23 @@ def classify(result: PlanResult) -> tuple[str, str]:
     return "ok", ""
 
 
-def _warm_start(session: Planner, payload: dict[str, Any] | None) -> WarmStart | None:
-    if payload is None or isinstance(session, FunctionPlanner):   # a direct planner ignores it
-        return None
+def _warm_starts(session: Planner, payload: dict[str, Any] | None
+                 ) -> tuple[WarmStart | None, WarmStart | None]:
+    """The task's warm start as given (its nearest neighbour) and as the solve takes it: moved
+    along the secant from the neighbour beyond when the task carries one
+    (:meth:`WarmStart.extrapolated`); (None, None) for none or a direct planner, which ignores
+    it."""
+    if payload is None or isinstance(session, FunctionPlanner):
+        return None, None
     files = payload["files"]
-    return WarmStart.parse(files[SUMMARY_FILE], files.get(SOLUTION_FILE), payload["folder"])
+    near = WarmStart.parse(files[SUMMARY_FILE], files.get(SOLUTION_FILE), payload["folder"])
+    previous = payload.get("previous")
+    if previous is None:
+        return near, near
+    far_files = previous["files"]
+    far = WarmStart.parse(far_files[SUMMARY_FILE], far_files.get(SOLUTION_FILE),
+                          previous["folder"])
+    return near, near.extrapolated(far, previous["factor"])
 
 
 def solve_point(task: dict[str, Any]) -> dict[str, Any]:
@@ -121,9 +139,11 @@ def solve_point(task: dict[str, Any]) -> dict[str, Any]:
     try:
         problem = problem_from_data(task["problem"], f"point {task['point']}")
         session = planner_session(problem.method)
-        warm = _warm_start(session, task.get("warm_start"))
+        near, warm = _warm_starts(session, task.get("warm_start"))
         start = time.perf_counter()
         result = session.solve(problem, warm_start=warm)
+        if not result.success and warm is not near:    # the predictor overshot: the neighbour
+            result = session.solve(problem, warm_start=near)
         answer["solve_time"] = time.perf_counter() - start
         result = with_verdict(result)
     except JumpoptError as exc:
@@ -228,6 +248,16 @@ class ContinuationScheduler:
         nearest = min(sorted(chain.usable), key=lambda p: abs(p - position))
         return chain.keys[nearest]
 
+    def predictor(self, key: TaskKey, warm: TaskKey) -> TaskKey | None:
+        """The finished, successful task one position beyond ``warm`` (``key``'s warm start), away
+        from ``key``, in their chain: the two give ``key``'s secant predictor; None if there is
+        none."""
+        chain_key, position = self._where[key]
+        near = self._where[warm][1]
+        far = near + (1 if near > position else -1)
+        chain = self._chains[chain_key]
+        return chain.keys[far] if far in chain.usable else None
+
     def finish(self, key: TaskKey, usable: bool) -> None:
         chain_key, position = self._where[key]
         self._chains[chain_key].finish(position, usable)
@@ -242,13 +272,43 @@ class ContinuationScheduler:
             chain.ready.add(position)
 
 
+def predictor_factor(sweep: Sweep, key: TaskKey, near: TaskKey, far: TaskKey) -> float | None:
+    """The factor s of the secant predictor x_near + s·(x_near − x_far) for ``key``:
+    (v − v_near)/(v_near − v_far) of the swept values v; None unless every axis's values at the
+    three points are numbers that give that one factor or stay the same (a ``zip`` sweep's axes
+    must step in proportion)."""
+    points = [sweep.values(task[1]) for task in (key, near, far)]
+    factor = None
+    for name in points[0]:
+        value, value_near, value_far = (values[name] for values in points)
+        if not all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+                   for v in (value, value_near, value_far)):
+            return None
+        if value_near == value_far:
+            if value != value_near:
+                return None
+            continue
+        step = (value - value_near) / (value_near - value_far)
+        if factor is None:
+            factor = step
+        elif not math.isclose(step, factor, rel_tol=1e-9, abs_tol=1e-12):
+            return None
+    return factor
+
+
 # -- the loop -----------------------------------------------------------------------------------
 def _task(sweep: Sweep, key: TaskKey, warm_files: dict[str, str | None] | None,
-          warm_folder: Path | None) -> dict[str, Any]:
+          warm_folder: Path | None, previous: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The plain-data task of ``key`` (see the module docstring); ``previous``: the predictor's
+    farther neighbour, {"files", "folder", "factor"}, carried inside the warm start."""
     variant, point = key
     warm = None if warm_files is None else {
         "files": {name: warm_files.get(name) for name in WARM_START_FILES},
         "folder": str(warm_folder)}
+    if warm is not None and previous is not None:
+        warm["previous"] = {**previous, "folder": str(previous["folder"]),
+                            "files": {name: previous["files"].get(name)
+                                      for name in WARM_START_FILES}}
     return {"variant": variant, "point": point, "problem": sweep.problems[key].to_data(),
             "warm_start": warm, "simulate": sweep.simulate,
             "robustness": next(v.robustness for v in sweep.variants if v.name == variant)}
@@ -277,6 +337,21 @@ class _RecentFiles:
 
     def get(self, key: TaskKey) -> dict[str, str | None]:
         return self._files[key][0] if key in self._files else self._store.result_texts(*key)
+
+
+def _previous(sweep: Sweep, scheduler: ContinuationScheduler, recent: _RecentFiles,
+              store: SweepStore, key: TaskKey, warm: TaskKey | None,
+              warm_files: dict[str, str | None] | None) -> dict[str, Any] | None:
+    """The predictor's farther neighbour of ``key`` for :func:`_task`, when its warm start
+    ``warm`` is an NLP solution (not a direct plan) with a usable neighbour beyond it on one
+    line of the swept values; else None."""
+    if warm is None or warm_files is None or warm_files.get(SOLUTION_FILE) is None:
+        return None
+    far = scheduler.predictor(key, warm)
+    factor = predictor_factor(sweep, key, warm, far) if far is not None else None
+    if factor is None:
+        return None
+    return {"files": recent.get(far), "folder": store.folder_of(*far), "factor": factor}
 
 
 def _record(sweep: Sweep, answer: dict[str, Any], warm: TaskKey | None) -> PointRecord:
@@ -403,8 +478,9 @@ def _dispatch(sweep: Sweep, store: SweepStore, scheduler: ContinuationScheduler,
             if key is None:
                 return
             warm = scheduler.warm_start(key) if warm_start else None
-            task = _task(sweep, key, recent.get(warm) if warm else None,
-                         store.folder_of(*warm) if warm else None)
+            warm_files = recent.get(warm) if warm else None
+            task = _task(sweep, key, warm_files, store.folder_of(*warm) if warm else None,
+                         _previous(sweep, scheduler, recent, store, key, warm, warm_files))
             running[pool.submit(solve_point, task)] = (key, warm)
 
     completed = 0
