@@ -478,6 +478,24 @@ def test_a_point_the_predictor_fails_is_solved_again_from_its_neighbour(tmp_path
             "predictor": None}
 
 
+def test_a_damaged_farther_point_costs_the_prediction_only(tmp_path):
+    from jumpopt.sweep.runner import solve_point
+
+    sweep = _tilt_chain(3)
+    run_sweep(sweep, tmp_path / "s", executor="serial", figures=False)
+    near = tmp_path / "s" / "points" / "optimized" / "0001"
+    files = {name: (near / name).read_text() for name in ("summary.json", "solution.json")}
+    answer = solve_point({
+        "variant": "optimized", "point": 2, "problem": sweep.problems[("optimized", 2)].to_data(),
+        "warm_start": {"files": files, "folder": str(near),
+                       "previous": {"files": {"summary.json": "{", "solution.json": None},
+                                    "folder": "elsewhere", "factor": 1.0}}})
+    assert answer["outcome"] == "ok"
+    assert json.loads(answer["files"]["summary.json"])["details"]["warm_start"] == {
+        "problem_hash": sweep.problems[("optimized", 1)].digest(), "guess": "solution",
+        "predictor": None}
+
+
 def test_a_killed_sweep_resumes_with_one_result_per_point(tmp_path):
     data = sweep_data([{"field": "tilt", "values": {"start": -0.15, "stop": 0.15, "num": 40}}],
                       variants=["heuristic"])

@@ -43,7 +43,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import JumpoptError
+from ..errors import JumpoptError, ResultError
 from ..fileio import json_text
 from ..judge import with_verdict
 from ..planners import FunctionPlanner, Planner, make_planner
@@ -122,8 +122,11 @@ def _warm_starts(session: Planner, payload: dict[str, Any] | None
     if previous is None:
         return near, near
     far_files = previous["files"]
-    far = WarmStart.parse(far_files[SUMMARY_FILE], far_files.get(SOLUTION_FILE),
-                          previous["folder"])
+    try:
+        far = WarmStart.parse(far_files[SUMMARY_FILE], far_files.get(SOLUTION_FILE),
+                              previous["folder"])
+    except ResultError:                 # a damaged farther point costs the prediction only
+        return near, near
     return near, near.extrapolated(far, previous["factor"])
 
 
