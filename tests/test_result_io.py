@@ -76,6 +76,7 @@ def test_missing_files_are_named(tmp_path, result):
 
 @pytest.mark.parametrize("name, content, message", [
     ("summary.json", "{not json", r"summary\.json: not valid JSON"),
+    ("summary.json", "[" * 100_000, r"summary\.json: not valid JSON \(depth limit exceeded"),
     ("summary.json", "{}", r"summary\.json: method: missing"),
     ("trajectory.csv", "", r"trajectory\.csv: empty file"),
     ("trajectory.csv", "a,b\n1,2\n3,4\n", r"trajectory\.csv: unexpected columns"),
