@@ -28,6 +28,10 @@ from .store import OUTCOMES, USABLE, SweepResult
 
 #: Figure names (files ``<name>.png``) and the function that draws each.
 FIGURES = ("peak_torque", "margin_momentum", "feasibility")
+#: Fixed margins (fractions of the figure) of the line figures, a row of three panels 4 in high
+#: with titles and a suptitle: matplotlib's constrained layout, which measures every tick label
+#: at each draw, took 0.68 of the 1.44 s the two figures of the tilt sweep took to write.
+PANEL_MARGINS = {"left": 0.06, "right": 0.985, "bottom": 0.13, "top": 0.83, "wspace": 0.3}
 
 
 def _axis_numbers(result: SweepResult, values: Sequence[Any]) -> list[float]:
@@ -89,7 +93,8 @@ def figure_peak_torque(result: SweepResult) -> Any:
     """Signed peak torque [N·m] of each joint against the first axis."""
     from matplotlib.figure import Figure
 
-    figure = Figure(figsize=(12, 4), layout="constrained")
+    figure = Figure(figsize=(12, 4))
+    figure.subplots_adjust(**PANEL_MARGINS)
     panels = figure.subplots(1, len(JOINTS), sharex=True)
     for panel, joint in zip(panels, JOINTS, strict=True):
         _plot_lines(result, panel, f"peak_torque.{joint}")
@@ -108,7 +113,8 @@ def figure_margin_momentum(result: SweepResult) -> Any:
     and the angular momentum about the CoM at take-off [kg·m²/s]."""
     from matplotlib.figure import Figure
 
-    figure = Figure(figsize=(14, 4), layout="constrained")
+    figure = Figure(figsize=(14, 4))
+    figure.subplots_adjust(**PANEL_MARGINS)
     margin, paper, momentum = figure.subplots(1, 3, sharex=True)
     _plot_lines(result, margin, "zmp_margin", scale=1e3)
     margin.axhline(0.0, color="k", lw=0.8)
