@@ -451,6 +451,20 @@ def test_the_secant_predictor_cuts_the_iterations_and_keeps_the_optimum(tmp_path
         assert predicted.records[("optimized", k)].outcome == "ok"
 
 
+def test_fatrop_points_take_their_neighbours_solution_as_it_is(tmp_path):
+    """FATROP takes the primal point only, and the prediction cost it iterations."""
+    data = sweep_data([{"field": "tilt", "values": {"start": "-1 deg", "stop": "0 deg",
+                                                     "num": 3}}],
+                      variants=[{"name": "fatrop", "overrides": {
+                          "method": "collocation", "collocation.solver": "fatrop"}}])
+    sweep = sweep_from_data(data, "fatrop.yaml")
+    result = run_sweep(sweep, tmp_path / "s", executor="serial", figures=False)
+    assert result.records[("fatrop", 2)].outcome == "ok"
+    started = PlanResult.read(tmp_path / "s" / "points" / "fatrop" / "0002").details["warm_start"]
+    assert started == {"problem_hash": sweep.problems[("fatrop", 1)].digest(),
+                       "guess": "solution", "predictor": None}
+
+
 def test_a_point_the_predictor_fails_is_solved_again_from_its_neighbour(tmp_path, monkeypatch):
     from dataclasses import replace
 

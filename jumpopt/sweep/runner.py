@@ -275,6 +275,12 @@ class ContinuationScheduler:
             chain.ready.add(position)
 
 
+#: The solvers whose warm starts take the secant predictor. FATROP takes the primal point only,
+#: and on the tilt sweep's optimizer chain the prediction cost it iterations: 379 against 291
+#: from the neighbours' solutions as they are (IPOPT: 43 against 115, with the multipliers).
+PREDICTED_SOLVERS = ("ipopt",)
+
+
 def predictor_factor(sweep: Sweep, key: TaskKey, near: TaskKey, far: TaskKey) -> float | None:
     """The factor s of the secant predictor x_near + s·(x_near − x_far) for ``key``:
     (v − v_near)/(v_near − v_far) of the swept values v; None unless every axis's values at the
@@ -347,8 +353,10 @@ def _previous(sweep: Sweep, scheduler: ContinuationScheduler, recent: _RecentFil
               warm_files: dict[str, str | None] | None) -> dict[str, Any] | None:
     """The predictor's farther neighbour of ``key`` for :func:`_task`, when its warm start
     ``warm`` is an NLP solution (not a direct plan) with a usable neighbour beyond it on one
-    line of the swept values; else None."""
-    if warm is None or warm_files is None or warm_files.get(SOLUTION_FILE) is None:
+    line of the swept values and the point's solver is one of :data:`PREDICTED_SOLVERS`; else
+    None."""
+    if warm is None or warm_files is None or warm_files.get(SOLUTION_FILE) is None \
+            or sweep.problems[key].collocation.solver not in PREDICTED_SOLVERS:
         return None
     far = scheduler.predictor(key, warm)
     factor = predictor_factor(sweep, key, warm, far) if far is not None else None
