@@ -115,9 +115,10 @@ SUMMARY_DOCS: list[tuple[str, str, str]] = [
     ("details", "", "planner specific: the heuristic's CoM law; the optimizer's stages (each "
                     "stage's knots: scheme, t [s], q, qd, qdd, tau, and qdd_mid, tau_mid for "
                     "Hermite–Simpson), structure, refinement and warm_start "
-                    "(the problem_hash of the result it started from and what of it the guess "
-                    "took, its solution or its stage motions; null: the heuristic's plan); the "
-                    "judged grid"),
+                    "(the problem_hash of the result it started from, what of it the guess "
+                    "took, its solution or its stage motions, and the predictor that moved that "
+                    "solution in a sweep: the farther neighbour's problem_hash and the factor, "
+                    "null for none; null: the heuristic's plan); the judged grid"),
     ("problem", "", "the problem as loaded, robot embedded (the fields above, SI, radians)"),
 ]
 
@@ -128,7 +129,8 @@ SWEEP_DOCS: list[tuple[str, str, str]] = [
     ("outcome", "", "ok, violates, failed, error or crash (docs/sweeps.md)"),
     ("feasible", "", "the plan's verdict holds (outcome ok)"),
     ("reason", "", "the violations, the failure or the error"),
-    ("warm_start", "", "the point whose result seeded this solve (empty: cold)"),
+    ("warm_start", "", "the point whose result seeded this solve (empty: cold; its "
+                       "`summary.json` names the predictor's second point, if any)"),
     ("solve_time", "s", "wall time of the planner's solve"),
     ("limits.torque_ratio", "1", "max |τ|/τ_max over joints and samples"),
     ("limits.velocity_ratio", "1", "max |q̇|/q̇_max"),
