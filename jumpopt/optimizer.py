@@ -67,6 +67,13 @@ WARM_START_OPTIONS = {"warm_start_init_point": "yes", "mu_init": 1e-6, "mu_strat
 #: still fail.
 COLD_START_OPTIONS = {"mu_strategy": "adaptive", "bound_mult_init_method": "mu-based",
                       "mu_init": 1e-3}
+#: IPOPT settings added for a whole jump (more than one stage): MUMPS without its scaling of the
+#: KKT matrix (ICNTL(8) = 0). Measured on the whole jump at nine tilts from −10° to +10° (the
+#: MX graph, one session): 136 iterations against 231 (14–16 at every tilt against 16–42), 8.9
+#: against 14.6 s, the same optima to 1.6e-8 relative. On push-offs it changes no iteration
+#: count and costs 8 % (the ten cases at −10°, 0° and +10°, expanded: 3.61 against 3.33 s), so
+#: they keep MUMPS' automatic scaling.
+MULTI_STAGE_OPTIONS = {"mumps_scaling": 0}
 #: FATROP runs to a tenth of ``collocation.tolerance``: it measures complementarity unscaled and
 #: stops when its barrier parameter is about tol/11, so its objective lies above the optimum by
 #: that times the active bounds (about 600 at N = 1000: 5e-6 relative at 1e-8; 2e-7 at 1e-9).
@@ -363,6 +370,8 @@ def _solver_options(problem: JumpProblem, warm: bool) -> dict[str, Any]:
              "max_iter": settings.max_iterations, "tol": settings.tolerance,
              "constr_viol_tol": settings.tolerance}
     ipopt.update(WARM_START_OPTIONS if warm else COLD_START_OPTIONS)
+    if len(problem.phases) > 1:
+        ipopt.update(MULTI_STAGE_OPTIONS)
     ipopt.update(settings.ipopt_options)
     return {"print_time": False, "error_on_fail": False, "ipopt": ipopt}
 
