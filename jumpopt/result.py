@@ -253,7 +253,7 @@ class WarmStart:
         """This warm start with its NLP solution moved along the secant from ``previous``:
         x + factor·(x − x_previous), and so the multipliers (continuation's predictor step; for
         points at sweep values v0, v1 and v, previous at v0 and this at v1, factor is
-        (v − v1)/(v1 − v0)). Neighbours 0.25° apart on the paper's tilt sweep: 1 IPOPT
+        (v − v1)/(v1 − v0)). Neighbours 0.5° apart on the paper's tilt sweep: 1 IPOPT
         iteration instead of 3.
 
         ``self`` unchanged when the two solutions are not of one NLP (their structure keys or

@@ -267,6 +267,8 @@ def test_the_predictor_factor_needs_numbers_on_one_line():
     zipped[1]["values"] = [0.4, 0.5, 0.7]                         # not in proportion
     assert predictor_factor(chain_sweep(axes=zipped, combine="zip"), ("heuristic", 2),
                             ("heuristic", 1), ("heuristic", 0)) is None
+    uneven = chain_sweep(axes=[{"field": "tilt", "values": [0.0, 0.01, 0.1]}])  # s = 9
+    assert predictor_factor(uneven, ("heuristic", 2), ("heuristic", 1), ("heuristic", 0)) is None
     names = chain_sweep(axes=[{"field": "collocation.scheme",
                                "values": ["trapezoidal", "hermite_simpson", "trapezoidal"]}])
     assert predictor_factor(names, ("heuristic", 2), ("heuristic", 1), ("heuristic", 0)) is None

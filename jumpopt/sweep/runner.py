@@ -279,13 +279,17 @@ class ContinuationScheduler:
 #: and on the tilt sweep's optimizer chain the prediction cost it iterations: 379 against 291
 #: from the neighbours' solutions as they are (IPOPT: 43 against 115, with the multipliers).
 PREDICTED_SOLVERS = ("ipopt",)
+#: The largest |factor| of a secant prediction: farther out, the line through two points says
+#: little about the third (a step of twice the neighbours' spacing is the case of one failed
+#: point in between), and the neighbour's own solution is the start.
+PREDICTOR_MAX_FACTOR = 2.0
 
 
 def predictor_factor(sweep: Sweep, key: TaskKey, near: TaskKey, far: TaskKey) -> float | None:
     """The factor s of the secant predictor x_near + s·(x_near − x_far) for ``key``:
     (v − v_near)/(v_near − v_far) of the swept values v; None unless every axis's values at the
     three points are numbers that give that one factor or stay the same (a ``zip`` sweep's axes
-    must step in proportion)."""
+    must step in proportion), and |s| ≤ :data:`PREDICTOR_MAX_FACTOR`."""
     points = [sweep.values(task[1]) for task in (key, near, far)]
     factor = None
     for name in points[0]:
@@ -302,7 +306,7 @@ def predictor_factor(sweep: Sweep, key: TaskKey, near: TaskKey, far: TaskKey) ->
             factor = step
         elif not math.isclose(step, factor, rel_tol=1e-9, abs_tol=1e-12):
             return None
-    return factor
+    return factor if factor is not None and abs(factor) <= PREDICTOR_MAX_FACTOR else None
 
 
 # -- the loop -----------------------------------------------------------------------------------
