@@ -501,15 +501,17 @@ def test_a_damaged_farther_point_costs_the_prediction_only(tmp_path):
     run_sweep(sweep, tmp_path / "s", executor="serial", figures=False)
     near = tmp_path / "s" / "points" / "optimized" / "0001"
     files = {name: (near / name).read_text() for name in ("summary.json", "solution.json")}
-    answer = solve_point({
-        "variant": "optimized", "point": 2, "problem": sweep.problems[("optimized", 2)].to_data(),
-        "warm_start": {"files": files, "folder": str(near),
-                       "previous": {"files": {"summary.json": "{", "solution.json": None},
-                                    "folder": "elsewhere", "factor": 1.0}}})
-    assert answer["outcome"] == "ok"
-    assert json.loads(answer["files"]["summary.json"])["details"]["warm_start"] == {
-        "problem_hash": sweep.problems[("optimized", 1)].digest(), "guess": "solution",
-        "predictor": None}
+    for damaged in ("{", None):                                  # not JSON; missing
+        answer = solve_point({
+            "variant": "optimized", "point": 2,
+            "problem": sweep.problems[("optimized", 2)].to_data(),
+            "warm_start": {"files": files, "folder": str(near),
+                           "previous": {"files": {"summary.json": damaged, "solution.json": None},
+                                        "folder": "elsewhere", "factor": 1.0}}})
+        assert answer["outcome"] == "ok"
+        assert json.loads(answer["files"]["summary.json"])["details"]["warm_start"] == {
+            "problem_hash": sweep.problems[("optimized", 1)].digest(), "guess": "solution",
+            "predictor": None}
 
 
 def test_a_killed_sweep_resumes_with_one_result_per_point(tmp_path):

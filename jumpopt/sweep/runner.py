@@ -122,6 +122,8 @@ def _warm_starts(session: Planner, payload: dict[str, Any] | None
     if previous is None:
         return near, near
     far_files = previous["files"]
+    if far_files.get(SUMMARY_FILE) is None:       # its folder lost the file since it finished
+        return near, near
     try:
         far = WarmStart.parse(far_files[SUMMARY_FILE], far_files.get(SOLUTION_FILE),
                               previous["folder"])
