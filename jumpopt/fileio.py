@@ -192,7 +192,7 @@ def number_texts(values: Any) -> list[str]:
         if isinstance(values, np.ndarray):
             array = np.ascontiguousarray(values, dtype=np.float64)
             text = orjson.dumps(array, option=orjson.OPT_SERIALIZE_NUMPY)
-            exact: Any = array.tolist()
+            exact: Any = None                    # the array's own floats, read where needed
         else:
             text, exact = orjson.dumps(values), values
             array = np.asarray(values, dtype=np.float64)
@@ -206,7 +206,7 @@ def number_texts(values: Any) -> list[str]:
     low, high, tiny = _ORJSON_AS_REPR
     as_repr = ((magnitude >= low) & (magnitude < high)) | (magnitude < tiny)
     for index in np.flatnonzero(~as_repr).tolist():
-        texts[index] = repr(exact[index])
+        texts[index] = repr(float(array[index]) if exact is None else exact[index])
     return texts
 
 

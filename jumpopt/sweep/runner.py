@@ -116,20 +116,23 @@ def _warm_starts(session: Planner, payload: dict[str, Any] | None
     it."""
     if payload is None or isinstance(session, FunctionPlanner):
         return None, None
-    files = payload["files"]
-    near = WarmStart.parse(files[SUMMARY_FILE], files.get(SOLUTION_FILE), payload["folder"])
+    near = _parsed(payload)
     previous = payload.get("previous")
     if previous is None:
         return near, near
-    far_files = previous["files"]
-    if far_files.get(SUMMARY_FILE) is None:       # its folder lost the file since it finished
+    if previous["files"].get(SUMMARY_FILE) is None:   # its folder lost the file since it finished
         return near, near
     try:
-        far = WarmStart.parse(far_files[SUMMARY_FILE], far_files.get(SOLUTION_FILE),
-                              previous["folder"])
+        far = _parsed(previous)
     except ResultError:                 # a damaged farther point costs the prediction only
         return near, near
     return near, near.extrapolated(far, previous["factor"])
+
+
+def _parsed(payload: dict[str, Any]) -> WarmStart:
+    """The :class:`WarmStart` of a payload's ``files`` (texts by name) from its ``folder``."""
+    files = payload["files"]
+    return WarmStart.parse(files[SUMMARY_FILE], files.get(SOLUTION_FILE), payload["folder"])
 
 
 def solve_point(task: dict[str, Any]) -> dict[str, Any]:
