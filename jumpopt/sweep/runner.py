@@ -318,18 +318,20 @@ def predictor_factor(sweep: Sweep, key: TaskKey, near: TaskKey, far: TaskKey) ->
 def _task(sweep: Sweep, key: TaskKey, warm_files: dict[str, str | None] | None,
           warm_folder: Path | None, previous: dict[str, Any] | None = None) -> dict[str, Any]:
     """The plain-data task of ``key`` (see the module docstring); ``previous``: the predictor's
-    farther neighbour, {"files", "folder", "factor"}, carried inside the warm start."""
+    farther neighbour (:func:`_previous`), carried inside the warm start."""
     variant, point = key
-    warm = None if warm_files is None else {
-        "files": {name: warm_files.get(name) for name in WARM_START_FILES},
-        "folder": str(warm_folder)}
+    warm = None if warm_files is None else _payload(warm_files, warm_folder)
     if warm is not None and previous is not None:
-        warm["previous"] = {**previous, "folder": str(previous["folder"]),
-                            "files": {name: previous["files"].get(name)
-                                      for name in WARM_START_FILES}}
+        warm["previous"] = previous
     return {"variant": variant, "point": point, "problem": sweep.problems[key].to_data(),
             "warm_start": warm, "simulate": sweep.simulate,
             "robustness": next(v.robustness for v in sweep.variants if v.name == variant)}
+
+
+def _payload(files: dict[str, str | None], folder: Path) -> dict[str, Any]:
+    """A finished point's result as a task carries it: the texts of :data:`WARM_START_FILES`
+    and its folder (for messages)."""
+    return {"files": {name: files.get(name) for name in WARM_START_FILES}, "folder": str(folder)}
 
 
 class _RecentFiles:
@@ -360,10 +362,10 @@ class _RecentFiles:
 def _previous(sweep: Sweep, scheduler: ContinuationScheduler, recent: _RecentFiles,
               store: SweepStore, key: TaskKey, warm: TaskKey | None,
               warm_files: dict[str, str | None] | None) -> dict[str, Any] | None:
-    """The predictor's farther neighbour of ``key`` for :func:`_task`, when its warm start
-    ``warm`` is an NLP solution (not a direct plan) with a usable neighbour beyond it on one
-    line of the swept values and the point's solver is one of :data:`PREDICTED_SOLVERS`; else
-    None."""
+    """The predictor's farther neighbour of ``key`` for :func:`_task` (its :func:`_payload` and
+    the ``factor`` of :func:`predictor_factor`), when its warm start ``warm`` is an NLP solution
+    (not a direct plan) with a usable neighbour beyond it on one line of the swept values and
+    the point's solver is one of :data:`PREDICTED_SOLVERS`; else None."""
     if warm is None or warm_files is None or warm_files.get(SOLUTION_FILE) is None \
             or sweep.problems[key].collocation.solver not in PREDICTED_SOLVERS:
         return None
@@ -371,7 +373,7 @@ def _previous(sweep: Sweep, scheduler: ContinuationScheduler, recent: _RecentFil
     factor = predictor_factor(sweep, key, warm, far) if far is not None else None
     if factor is None:
         return None
-    return {"files": recent.get(far), "folder": store.folder_of(*far), "factor": factor}
+    return {**_payload(recent.get(far), store.folder_of(*far)), "factor": factor}
 
 
 def _record(sweep: Sweep, answer: dict[str, Any], warm: TaskKey | None) -> PointRecord:
