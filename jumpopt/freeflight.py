@@ -33,7 +33,7 @@ import numpy as np
 
 from .flight import Landing
 from .plane import sole_angle
-from .robot import LegModel
+from .robot import LegModel, sx_function
 
 FLIGHT_MODES = ("locked", "eq39", "eq39_printed")
 
@@ -121,9 +121,11 @@ class _BaseDynamics:
         H = floating.mass_matrix(Q)
         forces = floating.inverse_dynamics(Q, dQ, ca.vertcat(ca.SX.zeros(3), qdd))
         base_accel = -ca.solve(H[:3, :3], forces[:3])
-        self.accelerate = ca.Function("base_accel", [Q, dQ, qdd], [base_accel])
-        self.lock = ca.Function("lock", [Q, dQ], [ca.solve(H[:3, :3], ca.mtimes(H[:3, 3:], dQ[3:]))
-                                                  + dQ[:3]])
+        self.accelerate = sx_function("base_accel", [Q, dQ, qdd], [base_accel],
+                                      ["Q", "dQ", "qdd"], ["base_accel"])
+        self.lock = sx_function("lock", [Q, dQ],
+                                [ca.solve(H[:3, :3], ca.mtimes(H[:3, 3:], dQ[3:])) + dQ[:3]],
+                                ["Q", "dQ"], ["base_rate"])
         self.joints = _quintic()
         # the step calls the functions above (MX: building it inlines nothing)
         state, h, phi = ca.MX.sym("state", 7), ca.MX.sym("h"), ca.MX.sym("phi")

@@ -37,7 +37,7 @@ from .metrics import (
 from .plane import sole_angle
 from .problem import JumpProblem
 from .result import PlanResult
-from .robot import LegModel, leg_model
+from .robot import LegModel, leg_model, sx_function
 from .trajectory import Trajectory
 
 #: q = S·r maps the reduced coordinates r = (θ3, θ5) to (θ3, θ4, θ5) with θ4 = −θ5.
@@ -93,10 +93,13 @@ class _ReducedKinematics:
         jac = ca.mtimes(model.com_jacobian(q, phi), S)
         rd = ca.solve(jac, com_velocity)
         bias = model.com_acceleration(q, ca.mtimes(S, rd), ca.SX.zeros(3), phi)   # J̇·q̇
-        self.newton = Columns(ca.Function("ik_newton", [r, target, phi],
-                                          [model.com(q, phi) - target, jac]))
-        self.rates = Columns(ca.Function("ik_rates", [r, com_velocity, com_acceleration, phi],
-                                         [rd, ca.solve(jac, com_acceleration - bias)]))
+        self.newton = Columns(sx_function("ik_newton", [r, target, phi],
+                                          [model.com(q, phi) - target, jac],
+                                          ["r", "target", "phi"], ["residual", "jacobian"]))
+        self.rates = Columns(sx_function("ik_rates", [r, com_velocity, com_acceleration, phi],
+                                         [rd, ca.solve(jac, com_acceleration - bias)],
+                                         ["r", "com_velocity", "com_acceleration", "phi"],
+                                         ["rd", "rdd"]))
 
 
 @functools.lru_cache(maxsize=8)

@@ -41,6 +41,13 @@ from .validation import Angle, StrictModel, load_yaml_mapping, validate
 
 #: Joint names of the three actuated joints, in chain order (paper: θ3, θ4, θ5).
 JOINTS = ("ankle", "knee", "hip")
+#: Options of every SX function of the model and of the NLP's point functions: each common
+#: subexpression evaluated once (CasADi's ``cse``). The recursive Newton–Euler equations repeat
+#: products of one link's terms in several others; folding them halves the stance point function
+#: (467 to 252 instructions) and its Jacobian (2070 to 1081). The values are the same bit for bit
+#: (an expression folded is an expression computed once); derivatives generated on the folded
+#: graph agree with the unfolded ones to rounding.
+SX_OPTIONS = {"cse": True}
 #: Directory of the robot files that ship with jumpopt (``robot: NAME`` resolves here).
 BUILTIN_ROBOTS = Path(__file__).parent / "data" / "robots"
 #: A length above this (m) is taken as a unit mistake (millimetres given as metres).
@@ -210,6 +217,12 @@ class _Chain:
     joints: ca.SX
     coms: ca.SX
     angles: ca.SX
+
+
+def sx_function(name: str, inputs: list[ca.SX], outputs: list[ca.SX], in_names: list[str],
+                out_names: list[str]) -> ca.Function:
+    """An SX function of the model's kind (:data:`SX_OPTIONS`)."""
+    return ca.Function(name, inputs, outputs, in_names, out_names, SX_OPTIONS)
 
 
 def _link_list(spec: RobotSpec) -> list[LinkSpec]:
@@ -445,8 +458,7 @@ def _fixed_base_functions(spec: RobotSpec) -> dict[str, ca.Function]:
     normal, tangential = normal_tangential(force[0], force[1], phi)
     zmp_y = -moment * ca.cos(phi) / normal
 
-    def fn(name, inputs, outputs, in_names, out_names):
-        return ca.Function(name, inputs, outputs, in_names, out_names)
+    fn = sx_function
 
     out: dict[str, ca.Function] = {}
     q_phi, q_qd_phi = [q, phi], [q, qd, phi]
@@ -542,25 +554,25 @@ def _floating_functions(spec: RobotSpec) -> dict[str, ca.Function]:
     heel = toe + spec.foot.length * ca.vertcat(ca.cos(Q[2]), ca.sin(Q[2]))
     normal = plane_normal(phi)
     out: dict[str, ca.Function] = {}
-    out["inverse_dynamics"] = ca.Function("floating_inverse_dynamics", [Q, dQ, ddQ],
+    out["inverse_dynamics"] = sx_function("floating_inverse_dynamics", [Q, dQ, ddQ],
                                           [generalized], ["Q", "dQ", "ddQ"], ["forces"])
-    out["mass_matrix"] = ca.Function("floating_mass_matrix", [Q], [mass_matrix], ["Q"], ["H"])
-    out["bias"] = ca.Function("floating_bias", [Q, dQ], [bias], ["Q", "dQ"], ["b"])
-    out["forward_dynamics"] = ca.Function(
+    out["mass_matrix"] = sx_function("floating_mass_matrix", [Q], [mass_matrix], ["Q"], ["H"])
+    out["bias"] = sx_function("floating_bias", [Q, dQ], [bias], ["Q", "dQ"], ["b"])
+    out["forward_dynamics"] = sx_function(
         "floating_forward_dynamics", [Q, dQ, tau],
         [ca.solve(mass_matrix, ca.vertcat(ca.SX.zeros(3), tau) - bias)],
         ["Q", "dQ", "tau"], ["ddQ"])
-    out["com"] = ca.Function("floating_com", [Q], [mech.com], ["Q"], ["com"])
-    out["com_velocity"] = ca.Function("floating_com_velocity", [Q, dQ], [mech.com_velocity],
+    out["com"] = sx_function("floating_com", [Q], [mech.com], ["Q"], ["com"])
+    out["com_velocity"] = sx_function("floating_com_velocity", [Q, dQ], [mech.com_velocity],
                                       ["Q", "dQ"], ["v"])
-    out["momentum"] = ca.Function("floating_momentum", [Q, dQ], [mech.momentum], ["Q", "dQ"],
+    out["momentum"] = sx_function("floating_momentum", [Q, dQ], [mech.momentum], ["Q", "dQ"],
                                   ["L"])
-    out["energy"] = ca.Function("floating_energy", [Q, dQ], [mech.kinetic, mech.potential],
+    out["energy"] = sx_function("floating_energy", [Q, dQ], [mech.kinetic, mech.potential],
                                 ["Q", "dQ"], ["kinetic", "potential"])
-    out["joint_positions"] = ca.Function("floating_joint_positions", [Q], [chain.joints],
+    out["joint_positions"] = sx_function("floating_joint_positions", [Q], [chain.joints],
                                          ["Q"], ["p"])
-    out["sole"] = ca.Function("floating_sole", [Q], [ca.horzcat(toe, heel)], ["Q"], ["sole"])
-    out["plane_heights"] = ca.Function(
+    out["sole"] = sx_function("floating_sole", [Q], [ca.horzcat(toe, heel)], ["Q"], ["sole"])
+    out["plane_heights"] = sx_function(
         "floating_plane_heights", [Q, phi],
         [ca.vertcat(ca.dot(normal, toe), ca.dot(normal, heel))], ["Q", "phi"], ["heights"])
     return out

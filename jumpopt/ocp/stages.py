@@ -53,7 +53,7 @@ import numpy as np
 
 from ..plane import height, normal_tangential
 from ..problem import required_clearance
-from ..robot import LegModel
+from ..robot import LegModel, sx_function
 from .mesh import Mesh
 from .scheme import Scheme
 
@@ -421,7 +421,7 @@ def stance_point_function(model: LegModel, parameters, inverse: bool) -> ca.Func
     ground = ca.vertcat(*_ground_terms(model, q, qd, qdd, phi, par)[0])
     actuator = _actuator_terms(tau, qd, par)
     power = ca.sum1(ca.sqrt((tau * qd) ** 2 + ENERGY_SMOOTHING**2) - ENERGY_SMOOTHING)
-    return ca.Function("stance_point", [q, qd, qdd, tau, p], [residual, ground, actuator, power],
+    return sx_function("stance_point", [q, qd, qdd, tau, p], [residual, ground, actuator, power],
                        ["q", "qd", "qdd", "tau", "p"], ["residual", "ground", "actuator", "power"])
 
 
@@ -467,7 +467,7 @@ def scenario_point_function(model: LegModel, parameters, scenario: int) -> ca.Fu
     mu = par["friction"]
     ground = ca.vertcat(rows[0], rows[1] - mu * relax, rows[2] - mu * relax,
                         rows[3] + model.foot_length * relax, rows[4] + model.foot_length * relax)
-    return ca.Function("scenario_point", [q, qd, qdd, p],
+    return sx_function("scenario_point", [q, qd, qdd, p],
                        [torque, ground, _actuator_terms(tau, qd, par)],
                        ["q", "qd", "qdd", "p"], ["torque", "ground", "actuator"])
 
@@ -613,7 +613,8 @@ def _impact_function(model: LegModel) -> ca.Function:
     jump = ca.vertcat(ca.SX.zeros(3), joints) - dQ
     impulse = ca.mtimes(mass[:3, :], jump)
     normal, tangential = normal_tangential(impulse[0], impulse[1], phi)
-    return ca.Function("impact", [Q, dQ, phi], [joints, ca.vertcat(normal, tangential, impulse[2])])
+    return sx_function("impact", [Q, dQ, phi], [joints, ca.vertcat(normal, tangential, impulse[2])],
+                       ["Q", "dQ", "phi"], ["joints", "impulse"])
 
 
 def impact(model: LegModel, Q, dQ, phi):
