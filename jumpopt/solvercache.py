@@ -53,6 +53,7 @@ import casadi as ca
 import numpy as np
 
 from . import __version__
+from .blas import limit_solver_threads
 from .jit import CACHE_VARIABLE, CompilerUnavailable, compile_library
 
 #: Version of the entry layout; an entry of another layout is rebuilt.
@@ -122,6 +123,7 @@ def solver_and_evaluation(structure: str, nlp: dict[str, ca.MX], plugin: str,
     ``compiled`` one fell back."""
     if evaluation not in EVALUATIONS:
         raise ValueError(f"evaluation {evaluation!r} is not one of {EVALUATIONS}")
+    limit_solver_threads()                     # before IPOPT's linear algebra first runs
     structure_options = structure_options or {}
     if plugin == "ipopt":
         options = {**options, **CHEAP_OPTIONS}

@@ -1,0 +1,58 @@
+"""The OpenBLAS under IPOPT runs one thread unless the user's environment sets a count."""
+
+from __future__ import annotations
+
+import ctypes
+from pathlib import Path
+
+import casadi as ca
+import pytest
+
+from jumpopt import blas, solvercache
+
+
+def _unlimited():
+    """:func:`blas.limit_solver_threads` as a fresh call (the module caches the first one)."""
+    return blas.limit_solver_threads.__wrapped__()
+
+
+@pytest.fixture()
+def no_user_setting(monkeypatch):
+    for name in blas.USER_VARIABLES:
+        monkeypatch.delenv(name, raising=False)
+
+
+def test_casadis_openblas_is_set_to_one_thread(no_user_setting):
+    library = sorted(Path(ca.__file__).parent.glob(blas.LIBRARY_PATTERN))
+    if not library:
+        pytest.skip("this CasADi build ships no OpenBLAS of its own")
+    openblas = ctypes.CDLL(str(library[0]))
+    openblas.openblas_set_num_threads(2)
+    assert _unlimited() == 1
+    assert openblas.openblas_get_num_threads() == 1
+
+
+@pytest.mark.parametrize("variable", blas.USER_VARIABLES)
+def test_a_thread_count_in_the_environment_is_left_to_openblas(no_user_setting, monkeypatch,
+                                                                variable):
+    monkeypatch.setenv(variable, "2")
+    assert _unlimited() is None
+
+
+def test_a_casadi_without_its_own_openblas_is_left_alone(no_user_setting, monkeypatch):
+    monkeypatch.setattr(blas, "LIBRARY_PATTERN", "no-such-library*")
+    assert _unlimited() is None
+
+
+def test_building_a_solver_limits_the_threads_first(monkeypatch):
+    calls = []
+    monkeypatch.setattr(solvercache, "limit_solver_threads", lambda: calls.append(True))
+    x, p = ca.MX.sym("x"), ca.MX.sym("p")
+    nlp = {"x": x, "p": p, "f": (x - p) ** 2, "g": x}
+    solvercache.clear_memory()
+    solver = solvercache.solver("blas-test", nlp, "ipopt",
+                                {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes"}},
+                                evaluation="graph")
+    solvercache.clear_memory()
+    assert calls == [True]
+    assert float(solver(x0=0.0, p=0.5, lbg=-1.0, ubg=1.0)["x"]) == pytest.approx(0.5)
