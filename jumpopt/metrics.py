@@ -443,14 +443,14 @@ def evaluate_flight_samples(model: LegModel, t: np.ndarray, Q: np.ndarray, dQ: n
     floating = model.floating
     count = len(t)
     Q, dQ, ddQ = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (Q, dQ, ddQ))
-    forces = np.asarray(floating.inverse_dynamics.map(count)(Q.T, dQ.T, ddQ.T)).T
+    values = floating.evaluate(Q, dQ, ddQ)
+    forces = values["forces"]
     return Trajectory(
         t=np.asarray(t, dtype=float), q=Q[:, 3:], qd=dQ[:, 3:], qdd=ddQ[:, 3:],
         tau=forces[:, 3:] if tau is None else np.asarray(tau, dtype=float),
-        com=np.asarray(floating.com.map(count)(Q.T)).T,
-        com_velocity=np.asarray(floating.com_velocity.map(count)(Q.T, dQ.T)).T,
+        com=values["com"], com_velocity=values["com_velocity"],
         zmp_y=np.full(count, math.nan),
-        momentum=np.asarray(floating.momentum.map(count)(Q.T, dQ.T)).ravel(),
+        momentum=values["momentum"],
         grf_normal=np.zeros(count), grf_tangential=np.zeros(count), foot=Q[:, :3].copy())
 
 

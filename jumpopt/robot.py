@@ -532,7 +532,30 @@ class FloatingBase:
         for name, function in functions.items():
             setattr(self, name, function)
 
+    @functools.cached_property
+    def _columns(self) -> Columns:
+        Q, dQ, ddQ = ca.SX.sym("Q", 6), ca.SX.sym("dQ", 6), ca.SX.sym("ddQ", 6)
+        return Columns(sx_function(
+            "floating_evaluate", [Q, dQ, ddQ],
+            [self.inverse_dynamics(Q, dQ, ddQ), self.com(Q), self.com_velocity(Q, dQ),
+             self.momentum(Q, dQ)], ["Q", "dQ", "ddQ"], list(FLOATING_EVALUATION_OUTPUTS)))
 
+    def evaluate(self, Q: np.ndarray, dQ: np.ndarray,
+                 ddQ: np.ndarray) -> dict[str, np.ndarray]:
+        """:data:`FLOATING_EVALUATION_OUTPUTS` at ``n`` samples in one call: ``Q``, ``dQ``,
+        ``ddQ`` (n, 6) → ``forces`` (n, 6), ``com`` (n, 2), ``com_velocity`` (n, 2), ``momentum``
+        (n,); the values of the functions' own maps bit for bit (:mod:`jumpopt.columns`; at the
+        2001 instants of a dense flight 2 ms instead of their maps' 40 ms)."""
+        Q, dQ, ddQ = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (Q, dQ, ddQ))
+        out = self._columns(Q.T, dQ.T, ddQ.T)
+        values = {name: block.T for name, block in zip(FLOATING_EVALUATION_OUTPUTS, out,
+                                                       strict=True)}
+        values["momentum"] = values["momentum"][:, 0]
+        return values
+
+
+#: What :meth:`FloatingBase.evaluate` returns, by name.
+FLOATING_EVALUATION_OUTPUTS = ("forces", "com", "com_velocity", "momentum")
 #: The functions of :class:`FloatingBase`, by attribute name.
 FLOATING_FUNCTIONS = ("inverse_dynamics", "mass_matrix", "bias", "forward_dynamics", "com",
                       "com_velocity", "momentum", "energy", "joint_positions", "sole",

@@ -37,6 +37,22 @@ def test_model_evaluation_is_casadis_bit_for_bit(model, count):
     assert np.array_equal(few[0], ours[0][:, :3])
 
 
+@pytest.mark.parametrize("count", [3, NUMPY_FROM, 2001])
+def test_floating_base_evaluation_is_its_functions_maps_bit_for_bit(model, count):
+    rng = np.random.default_rng(count)
+    Q, dQ, ddQ = (rng.uniform(-3.0, 3.0, (count, 6)) * scale for scale in (1.0, 10.0, 300.0))
+    floating = model.floating
+    ours = floating.evaluate(Q, dQ, ddQ)
+    references = {"forces": floating.inverse_dynamics.map(count)(Q.T, dQ.T, ddQ.T),
+                  "com": floating.com.map(count)(Q.T),
+                  "com_velocity": floating.com_velocity.map(count)(Q.T, dQ.T),
+                  "momentum": floating.momentum.map(count)(Q.T, dQ.T)}
+    for name, reference in references.items():
+        expected = np.asarray(reference).T
+        expected = expected[:, 0] if name == "momentum" else expected
+        assert ours[name].shape == expected.shape and np.array_equal(ours[name], expected), name
+
+
 def test_inverse_kinematics_functions_are_casadis_bit_for_bit(model):
     """The heuristic's Newton step (residual and 2×2 Jacobian) and its rates, at the instants of
     a dense verdict on a tilted plane."""

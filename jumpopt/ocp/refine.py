@@ -182,8 +182,7 @@ def _flight(report: MeshReport, problem: JumpProblem, model: LegModel, stage: St
          + clearance_checks(model, problem, samples, required, tolerances), owners, settings)
     residual_instants, residual_owners = _residual_instants(interpolant)
     Q, dQ, ddQ, tau = interpolant(residual_instants)
-    forces = np.asarray(model.floating.inverse_dynamics.map(len(residual_instants))(
-        Q.T, dQ.T, ddQ.T)).T
+    forces = model.floating.evaluate(Q, dQ, ddQ)["forces"]
     weight = model.total_mass * model.gravity
     report.record(stage.name, "dynamics.foot_force",
                   np.abs(forces[:, :2]).max(axis=1) / weight, residual_owners, settings.residual,
