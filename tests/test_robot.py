@@ -244,3 +244,21 @@ def test_fixed_base_is_the_floating_base_held_still(model):
         assert np.allclose(forces[:2], force) and forces[2] == pytest.approx(float(moment[0]))
         heights = np.asarray(model.floating.plane_heights(Q, phi)).ravel()
         assert np.allclose(heights, 0.0, atol=1e-15)     # toe and heel on the plane
+
+
+def test_folded_functions_compute_the_unfolded_values_bit_for_bit(robot, model, monkeypatch):
+    """The model's functions evaluate each common subexpression once (``SX_OPTIONS``): fewer
+    instructions, the same numbers as the functions built without folding."""
+    import jumpopt.robot as robot_module
+
+    monkeypatch.setattr(robot_module, "SX_OPTIONS", {})
+    unfolded = robot_module._fixed_base_functions(robot)
+    rng = np.random.default_rng(7)
+    for name in ("inverse_dynamics", "ground_reaction", "zmp_y", "_evaluate"):
+        folded, plain = getattr(model, name), unfolded[name]
+        assert folded.n_instructions() < plain.n_instructions(), name
+        for _ in range(20):
+            args = [rng.uniform(-3.0, 3.0, plain.size_in(k)) * 10.0 ** rng.integers(-2, 3)
+                    for k in range(plain.n_in())]
+            for ours, theirs in zip(folded.call(args), plain.call(args), strict=True):
+                assert np.array_equal(np.asarray(ours), np.asarray(theirs), equal_nan=True), name
