@@ -7,7 +7,8 @@ once into a Python function, one line per instruction, and runs it
 
 * on numpy vectors holding every sample (from :data:`NUMPY_FROM` samples on): about 1 µs an
   instruction whatever the count; at the 2002 instants of a dense verdict the model's
-  482-instruction evaluation takes 2 ms instead of 17 ms;
+  evaluation (482 instructions before its subexpressions were folded, 379 since) took 2 ms
+  instead of CasADi's map's 17 ms;
 * on Python floats, one sample after the other, below that (the bisection steps of a threshold
   crossing, the single instants of a probe): about 60 ns an instruction; one sample of the
   model's evaluation takes 0.08 ms instead of 0.33 ms.
