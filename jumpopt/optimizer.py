@@ -83,9 +83,11 @@ FATROP_TOLERANCE_FACTOR = 0.1
 FATROP_WARM_START_OPTIONS = {"mu_init": 1e-6, "bound_push": 1e-9, "bound_frac": 1e-9}
 #: Solves of one structure that a session evaluates on the MX graph before it switches to the
 #: expanded SX (see :mod:`jumpopt.solvercache`). Loading the expanded functions costs about what
-#: four warm solves save on them (case 03, N = 50, warm re-solves 0.5° apart, 3 iterations: 0.17 s
-#: of evaluations on the graph against 0.06 s expanded; loading 0.45 s), so a process that solves
-#: a structure once or a few times (``jumpopt solve``, a whole jump's rounds) never expands it.
+#: a cold and four warm solves save on them (case 03, N = 50, warm re-solves 0.5° apart, 3
+#: iterations: 83 ms of evaluations in four warm solves on the graph against 20 ms expanded, about
+#: 60 ms saved on the cold solve; preparing the graph 0.12 s, loading the expanded functions
+#: 0.27 s), so a process that solves a structure once or a few times (``jumpopt solve``, a whole
+#: jump's rounds) never expands it.
 #: A sweep's sessions are reproducible and expand from the first solve (see ``CollocationPlanner``).
 GRAPH_SOLVES = 4
 #: Statuses CasADi reports for a converged IPOPT or FATROP solve.

@@ -9,9 +9,9 @@ one of three ways, the *evaluation* (:data:`EVALUATIONS`):
   Building it costs little (0.1 s at N = 50, 0.9 s at N = 400), it is kept in this process only,
   and its evaluations cost about 3 to 4 times the expanded ones';
 * ``expanded``: the NLP expanded to one SX graph, with its derivatives: the fastest to evaluate,
-  but building it costs 0.5 s at N = 50 and 20 s at N = 400, and loading it from the disk cache
-  about as much as building the graph (0.45 s at N = 50): worth it for a structure solved many
-  times;
+  but building it costs 0.45 s at N = 50 and 4.4 s at N = 400, and loading it from the disk cache
+  about twice what building the graph costs (0.22 s at N = 50, 1.6 s at N = 400): worth it for a
+  structure solved many times;
 * ``compiled`` (``jit``): the graph's generated C code, compiled once per machine (:mod:`jumpopt.jit`).
 
 For the expanded and the compiled evaluation :func:`solver` looks the solver up, in this order:
