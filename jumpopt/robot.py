@@ -458,7 +458,7 @@ def _fixed_base_functions(spec: RobotSpec) -> dict[str, ca.Function]:
     normal, tangential = normal_tangential(force[0], force[1], phi)
     zmp_y = -moment * ca.cos(phi) / normal
 
-    fn = sx_function
+    fn = sx_function                     # a short name for the table below
 
     out: dict[str, ca.Function] = {}
     q_phi, q_qd_phi = [q, phi], [q, qd, phi]
