@@ -31,15 +31,32 @@ LIBRARY_PATTERN = "libcasadi-tp-openblas*"
 @functools.cache
 def limit_solver_threads() -> int | None:
     """Set CasADi's OpenBLAS to one thread (once per process); the count it then reports, or None
-    where it was left alone: a :data:`USER_VARIABLES` entry is set, or this CasADi build has no
-    such library (or it cannot be loaded)."""
+    where it was left alone: a :data:`USER_VARIABLES` entry is set, or this CasADi build's IPOPT
+    loads no such library."""
     if any(os.environ.get(name) for name in USER_VARIABLES):
+        return None
+    library = ipopt_openblas()
+    if library is None:
+        return None
+    library.openblas_set_num_threads(1)
+    return int(library.openblas_get_num_threads())
+
+
+def ipopt_openblas() -> ctypes.CDLL | None:
+    """The OpenBLAS that CasADi's IPOPT plugin has loaded (the very copy MUMPS calls: it is looked
+    up among the loaded libraries by name, never loaded anew), or None."""
+    no_load = getattr(os, "RTLD_NOLOAD", None)
+    if no_load is None:                            # a platform without dlopen's flags
+        return None
+    try:
+        ca.load_nlpsol("ipopt")
+    except RuntimeError:
         return None
     for path in sorted(Path(ca.__file__).parent.glob(LIBRARY_PATTERN)):
         try:
-            library = ctypes.CDLL(str(path))      # the copy MUMPS links to: one per process
-            library.openblas_set_num_threads(1)
-            return int(library.openblas_get_num_threads())
-        except (OSError, AttributeError):
+            library = ctypes.CDLL(path.name, mode=no_load | os.RTLD_LAZY)
+        except OSError:                            # a file of another name than the loaded one
             continue
+        if hasattr(library, "openblas_set_num_threads"):
+            return library
     return None

@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-import ctypes
-from pathlib import Path
+import os
 
 import casadi as ca
 import pytest
@@ -23,13 +22,24 @@ def no_user_setting(monkeypatch):
 
 
 def test_casadis_openblas_is_set_to_one_thread(no_user_setting):
-    library = sorted(Path(ca.__file__).parent.glob(blas.LIBRARY_PATTERN))
-    if not library:
-        pytest.skip("this CasADi build ships no OpenBLAS of its own")
-    openblas = ctypes.CDLL(str(library[0]))
+    openblas = blas.ipopt_openblas()
+    if openblas is None:
+        pytest.skip("this CasADi build's IPOPT loads no OpenBLAS of its own")
     openblas.openblas_set_num_threads(2)
+    assert openblas.openblas_get_num_threads() == 2
     assert _unlimited() == 1
     assert openblas.openblas_get_num_threads() == 1
+
+
+def test_the_openblas_is_the_copy_ipopt_loaded_not_a_new_one():
+    openblas = blas.ipopt_openblas()
+    if openblas is None:
+        pytest.skip("this CasADi build's IPOPT loads no OpenBLAS of its own")
+    if not os.path.exists("/proc/self/maps"):
+        pytest.skip("no /proc/self/maps on this platform")
+    with open("/proc/self/maps", encoding="utf-8") as maps:
+        mapped = {line.split()[-1] for line in maps if "libcasadi-tp-openblas" in line}
+    assert len(mapped) == 1                        # one file of the library in the process
 
 
 @pytest.mark.parametrize("variable", blas.USER_VARIABLES)
