@@ -7,7 +7,7 @@ jump (a KKT system of about 6,000 rows) spent 0.8 s of system time in a 2.5 s pr
 push-off at N = 1000 2.9 s for a 4.7 s solve, with the same wall time as one thread (N = 400:
 2.24 and 2.02 s against 2.35 and 2.11 s). The spinning core is the one another sweep worker, or
 another user's job, would run on. So :func:`limit_solver_threads` sets that OpenBLAS to one thread
-before the first solver is built, unless the environment sets ``OPENBLAS_NUM_THREADS``,
+before the first IPOPT solver is built, unless the environment sets ``OPENBLAS_NUM_THREADS``,
 ``GOTO_NUM_THREADS`` or ``OMP_NUM_THREADS`` (then OpenBLAS follows the user). numpy's own
 OpenBLAS is left alone.
 """

@@ -123,9 +123,9 @@ def solver_and_evaluation(structure: str, nlp: dict[str, ca.MX], plugin: str,
     ``compiled`` one fell back."""
     if evaluation not in EVALUATIONS:
         raise ValueError(f"evaluation {evaluation!r} is not one of {EVALUATIONS}")
-    limit_solver_threads()                     # before IPOPT's linear algebra first runs
     structure_options = structure_options or {}
     if plugin == "ipopt":
+        limit_solver_threads()                 # before IPOPT's linear algebra first runs
         options = {**options, **CHEAP_OPTIONS}
     if evaluation == "compiled":
         try:
