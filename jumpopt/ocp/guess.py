@@ -66,7 +66,7 @@ def free_flight(model: LegModel, phi: float, takeoff: tuple) -> StageMotion:
     joints = JointMotion(q_to, np.array([correction, 0.0, 0.0]), qd_to, qdd_to,
                          estimate.flight_time)
     flown = fly_joints(model, phi, joints, np.zeros(3))
-    inverse = model.floating.inverse_dynamics
+    floating = model.floating
 
     def motion(t):
         t = np.asarray(t, dtype=float)
@@ -77,7 +77,7 @@ def free_flight(model: LegModel, phi: float, takeoff: tuple) -> StageMotion:
         Q = np.column_stack([*base, q])
         dQ = np.column_stack([*rates, qd])
         ddQ = np.column_stack([*accelerations, qdd])
-        tau = np.asarray(inverse.map(len(t))(Q.T, dQ.T, ddQ.T))[3:, :].T
+        tau = floating.evaluate(Q, dQ, ddQ)["forces"][:, 3:]
         return Q, dQ, ddQ, tau
 
     return StageMotion(motion, float(flown.t[-1]))
