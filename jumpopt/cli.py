@@ -331,7 +331,7 @@ def _sweep(args: argparse.Namespace) -> int:
     from .sweep.pools import workers_started_ahead
 
     with workers_started_ahead(args.executor, args.workers, args.scheduler,
-                               preload=("jumpopt.sweep.runner",)):
+                               preload=("jumpopt.sweep.runner", "jumpopt.optimizer"), fork=True):
         from .sweep import run_sweep
 
         result = run_sweep(Path(args.sweep), args.out, workers=args.workers,

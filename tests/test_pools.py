@@ -4,6 +4,8 @@ in the result pipe and the pipe's lock held), which the executor alone waits on 
 from __future__ import annotations
 
 import concurrent.futures
+import json
+import subprocess
 import os
 import struct
 import sys
@@ -66,3 +68,79 @@ def test_a_worker_dying_mid_send_breaks_the_pool_instead_of_hanging(monkeypatch)
             with pytest.raises(BrokenProcessPool):
                 future.result(timeout=0)
     assert outcome == {"done": True}
+
+
+# -- workers forked by the command -------------------------------------------------------------
+FORKED_POOL = """
+import ctypes, json, os, pathlib, sys
+from jumpopt.sweep.pools import process_pool, workers_started_ahead
+with workers_started_ahead("process", 2, preload=("jumpopt.sweep.runner",), fork=True):
+    from jumpopt.sweep.runner import worker_environment
+    with process_pool(2) as pool:
+        environments = [pool.submit(worker_environment).result() for _ in range(4)]
+print(json.dumps({"pid": os.getpid(), "environments": environments}))
+"""
+
+BLAS_THREADS = """
+def numpy_blas_threads():   # in a worker: the thread count of numpy's OpenBLAS, None if unknown
+    import ctypes, os, pathlib, numpy
+    for path in pathlib.Path(numpy.__file__).parent.parent.glob("numpy.libs/libscipy_openblas*"):
+        library = ctypes.CDLL(str(path), mode=os.RTLD_NOLOAD | os.RTLD_LAZY)
+        for name in ("scipy_openblas_get_num_threads64_", "openblas_get_num_threads"):
+            if hasattr(library, name):
+                return int(getattr(library, name)())
+    return None
+"""
+
+
+def run_python(code: str) -> dict:
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120, check=True)
+    return json.loads(done.stdout.splitlines()[-1])
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="workers are forked on Linux")
+def test_the_command_forks_its_workers_with_jumpopt_imported_and_one_thread():
+    """A fresh process (numpy not yet imported, one thread) forks its workers: they hold the
+    modules it imported before forking and the thread-count variables set to 1."""
+    run = run_python(FORKED_POOL)
+    environments = run["environments"]
+    assert {e["pid"] for e in environments} - {run["pid"]} == {e["pid"] for e in environments}
+    assert len({e["pid"] for e in environments}) == 2
+    for environment in environments:
+        assert environment["forked"] is True
+        assert "jumpopt.sweep.runner" in environment["modules"]
+        assert set(environment["threads"].values()) == {"1"}
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="workers are forked on Linux")
+def test_forked_workers_run_numpy_on_one_thread():
+    """numpy's BLAS in a forked worker runs one thread: the parent set the variables before it
+    imported numpy (a forked worker inherits numpy as it was loaded)."""
+    code = BLAS_THREADS + FORKED_POOL.replace(
+        "pool.submit(worker_environment).result() for _ in range(4)",
+        "pool.submit(numpy_blas_threads).result() for _ in range(2)")
+    counts = run_python(code)["environments"]
+    if counts == [None, None]:
+        pytest.skip("numpy's BLAS here reports no thread count")
+    assert counts == [1, 1]
+
+
+def test_fork_is_refused_after_numpy_or_with_a_second_thread():
+    assert "numpy" in sys.modules and not pools.fork_is_safe()     # pytest imported numpy
+    code = ("import json, threading, time\nfrom jumpopt.sweep.pools import fork_is_safe\n"
+            "alone = fork_is_safe()\nthreading.Thread(target=time.sleep, args=(1,)).start()\n"
+            "print(json.dumps({'alone': alone, 'threaded': fork_is_safe()}))")
+    answer = run_python(code)
+    assert answer == {"alone": sys.platform.startswith("linux"), "threaded": False}
+
+
+def test_without_fork_the_workers_started_ahead_are_spawned():
+    """After numpy is imported (here: by pytest), the command's workers are spawned."""
+    with pools.workers_started_ahead("process", 2, preload=(), fork=True):
+        from jumpopt.sweep.runner import worker_environment
+
+        with process_pool(2) as pool:
+            environments = [pool.submit(worker_environment).result() for _ in range(2)]
+    assert all(environment["forked"] is False for environment in environments)
+    assert all("pytest" not in environment["modules"] for environment in environments)

@@ -310,6 +310,28 @@ def test_the_command_starts_its_workers_before_it_reads_the_sweep_and_they_solve
     assert multiprocessing.active_children() == []
 
 
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="workers are forked on Linux")
+def test_the_command_run_as_a_process_forks_workers_that_plan_as_spawned_ones(tmp_path, capsys):
+    """`jumpopt sweep` as its own process forks its workers (numpy is not imported yet there);
+    in pytest, which has imported numpy, the same command spawns them. Both give the same table
+    (cold starts: no dependence on which worker finished first)."""
+    data = sweep_data([{"field": "tilt", "values": [-0.1, 0.0, 0.1]}],
+                      variants=["heuristic", "optimized"])
+    path = write_sweep(tmp_path, data)
+    command = ["sweep", str(path), "--workers", "2", "--quiet", "--no-figures", "--cold"]
+    subprocess.run([sys.executable, "-m", "jumpopt", *command, "--out", str(tmp_path / "forked")],
+                   check=True, capture_output=True, timeout=300, cwd=REPO)
+    assert main([*command, "--out", str(tmp_path / "spawned")]) == 0
+    capsys.readouterr()
+
+    def run_free(rows):
+        return [{k: v for k, v in row.items() if not k.startswith("solver.time")}
+                for row in comparable(rows)]
+
+    forked = table(tmp_path / "forked")
+    assert len(forked) == 6 and run_free(forked) == run_free(table(tmp_path / "spawned"))
+
+
 def test_workers_started_for_a_bad_sweep_are_stopped_at_once(tmp_path, capsys):
     data = sweep_data([{"field": "tilt", "values": []}], variants=["heuristic"])
     start = time.perf_counter()

@@ -14,6 +14,8 @@ import multiprocessing
 import os
 import re
 import socket
+import sys
+import threading
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -92,16 +94,24 @@ _ahead: tuple[concurrent.futures.ProcessPoolExecutor, int] | None = None
 
 @contextlib.contextmanager
 def workers_started_ahead(executor: str, workers: int | None, scheduler: str | None = None,
-                          preload: tuple[str, ...] = ()) -> Iterator[None]:
-    """Start the worker processes of a sweep now, each importing the modules ``preload``, so that
-    they import jumpopt while this process still imports it and reads the sweep; the sweep's first
+                          preload: tuple[str, ...] = (), fork: bool = False) -> Iterator[None]:
+    """Start the worker processes of a sweep now, so that they are ready when its first
     :func:`process_pool` of as many workers takes them. On exit, workers that no pool took are
-    stopped.
+    stopped. Only for the process executor (``executor`` and ``scheduler`` as for
+    :func:`worker_pool`; ``workers`` defaults to the cores).
 
-    ``jumpopt sweep`` opens this before it imports the sweep machinery: a worker takes about
-    0.6 s to import jumpopt, which otherwise follows this process's own imports and the sweep's
-    validation instead of overlapping them. Only for the process executor (``executor`` and
-    ``scheduler`` as for :func:`worker_pool`; ``workers`` defaults to the cores).
+    * By default the workers are spawned and each imports the modules ``preload``, so that they
+      import jumpopt while this process still imports it and reads the sweep (a worker takes
+      about 0.6 s of CPU to import jumpopt).
+    * With ``fork``, when :func:`fork_is_safe`, this process imports ``preload`` itself, single
+      threaded (:func:`single_threaded_children`, set before numpy is imported, so the libraries
+      the workers inherit run one thread), and forks the workers from itself: they start with
+      everything imported and do not import it again, about 1 s of CPU less for two workers on
+      a 2-core machine, where the three processes' imports otherwise compete for the cores. A
+      forked worker inherits this whole process, so only a caller that owns its process asks for
+      it (the ``jumpopt sweep`` command); a pool started later (after a worker died) is spawned.
+
+    ``jumpopt sweep`` opens this before it imports the sweep machinery.
     """
     global _ahead
     if executor != "process" or scheduler is not None or (workers is not None and workers < 1):
@@ -109,8 +119,14 @@ def workers_started_ahead(executor: str, workers: int | None, scheduler: str | N
         return
     count = worker_count(workers)
     with single_threaded_children():
-        pool = _spawned_pool(count)
-        for _ in range(count):                    # one task each: the pool spawns them all now
+        if fork and fork_is_safe():
+            for name in preload:
+                importlib.import_module(name)
+            pool = _forked_pool(count)
+            preload = ()
+        else:
+            pool = _spawned_pool(count)
+        for _ in range(count):                    # one task each: the pool starts them all now
             pool.submit(_import_modules, preload)
     _ahead = (pool, count)
     try:
@@ -118,6 +134,36 @@ def workers_started_ahead(executor: str, workers: int | None, scheduler: str | N
     finally:
         if _take_ahead(count) is pool:
             _stop(pool)
+
+
+def fork_is_safe() -> bool:
+    """Whether this process may fork sweep workers from itself: on Linux (where ``fork`` is
+    the start method the platform supports without caveats), with no thread but the main one
+    (a fork copies a lock another thread holds, locked for ever) and before numpy is imported
+    (its BLAS reads the thread count once, at import, and a forked worker inherits it)."""
+    return (sys.platform.startswith("linux")
+            and "fork" in multiprocessing.get_all_start_methods()
+            and threading.active_count() == 1 and "numpy" not in sys.modules)
+
+
+def _forked_pool(workers: int) -> concurrent.futures.ProcessPoolExecutor:
+    """A pool whose workers are forked from this process, all at its first submit (before the
+    pool starts its own thread: :class:`~concurrent.futures.ProcessPoolExecutor` forks every
+    worker up front with the ``fork`` context)."""
+    global _forked_from
+    _forked_from = os.getpid()
+    return concurrent.futures.ProcessPoolExecutor(
+        max_workers=workers, mp_context=multiprocessing.get_context("fork"))
+
+
+#: The process that forked this one's pool (:func:`_forked_pool`), or None: in a forked worker it
+#: is the parent's pid; a spawned worker imports this module afresh and holds None.
+_forked_from: int | None = None
+
+
+def forked_worker() -> bool:
+    """Whether this process is a worker forked by :func:`_forked_pool`."""
+    return _forked_from is not None and _forked_from != os.getpid()
 
 
 def _take_ahead(workers: int) -> concurrent.futures.ProcessPoolExecutor | None:

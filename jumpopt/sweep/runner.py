@@ -11,8 +11,10 @@ limit check. The parent alone writes the output folder, so the workers of a remo
 need no shared file system.
 
 Each worker process builds one planner session per method, on first use
-(:func:`planner_session`), and reuses it for every point it solves; processes are started with
-``spawn``, so nothing relies on ``fork`` inheriting CasADi objects.
+(:func:`planner_session`), and reuses it for every point it solves. Workers are spawned, or
+forked by the ``jumpopt sweep`` command from itself before it builds any CasADi function
+(:func:`~jumpopt.sweep.pools.workers_started_ahead`): nothing relies on a worker inheriting
+CasADi objects.
 
 Continuation (:class:`ContinuationScheduler`): the points of one variant that differ only in the
 first axis form a chain. The next task given to a free worker is, in order of preference, a
@@ -50,7 +52,7 @@ from ..planners import FunctionPlanner, Planner, make_planner
 from ..problem import problem_from_data
 from ..result import SOLUTION_FILE, SUMMARY_FILE, TRAJECTORY_FILE, PlanResult, WarmStart
 from ..sim import SIMULATION_FILE
-from .pools import WorkerPool, worker_pool
+from .pools import THREAD_VARIABLES, WorkerPool, forked_worker, worker_pool
 from .spec import Sweep
 from .store import USABLE, PointRecord, SweepStore
 
@@ -177,12 +179,16 @@ def solve_point(task: dict[str, Any]) -> dict[str, Any]:
 
 
 def worker_environment() -> dict[str, Any]:
-    """Where a worker runs and which jumpopt it imports (a check that spawn works)."""
+    """Where a worker runs, which jumpopt it imports, whether it was forked
+    (:func:`~jumpopt.sweep.pools.forked_worker`) and its thread-count variables (a check of how
+    the pool started it)."""
     import sys
 
     import jumpopt
 
-    return {"pid": os.getpid(), "jumpopt": jumpopt.__file__, "modules": sorted(sys.modules)}
+    return {"pid": os.getpid(), "jumpopt": jumpopt.__file__, "modules": sorted(sys.modules),
+            "forked": forked_worker(), "threads": {name: os.environ.get(name)
+                                                   for name in THREAD_VARIABLES}}
 
 
 # -- scheduling ---------------------------------------------------------------------------------
