@@ -237,11 +237,15 @@ def _add_model_commands(commands) -> None:
 
 
 def _robustness(args: argparse.Namespace) -> int:
-    from .robust import load_spec, run_robustness
+    from .sweep.pools import workers_started_ahead
 
-    result = run_robustness(args.result, args.runs, args.out, spec=load_spec(args.perturb),
-                            seed=args.seed, workers=args.workers, scheduler=args.scheduler,
-                            progress=args.progress)
+    with workers_started_ahead("process", args.workers, args.scheduler,
+                               preload=("jumpopt.robust.runs", "mujoco"), fork=True):
+        from .robust import load_spec, run_robustness
+
+        result = run_robustness(args.result, args.runs, args.out, spec=load_spec(args.perturb),
+                                seed=args.seed, workers=args.workers, scheduler=args.scheduler,
+                                progress=args.progress)
     s = result.summary
     low, high = s["wilson95"]
     failures = ", ".join(f"{k} {v}" for k, v in s["failures_per_check"].items()) or "none"

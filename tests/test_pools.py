@@ -74,7 +74,8 @@ def test_a_worker_dying_mid_send_breaks_the_pool_instead_of_hanging(monkeypatch)
 FORKED_POOL = """
 import ctypes, json, os, pathlib, sys
 from jumpopt.sweep.pools import process_pool, workers_started_ahead
-with workers_started_ahead("process", 2, preload=("jumpopt.sweep.runner",), fork=True):
+with workers_started_ahead("process", 2, fork=True,
+                           preload=("jumpopt.sweep.runner", "jumpopt_no_such_extra")):
     from jumpopt.sweep.runner import worker_environment
     with process_pool(2) as pool:
         environments = [pool.submit(worker_environment).result() for _ in range(4)]
@@ -126,13 +127,23 @@ def test_forked_workers_run_numpy_on_one_thread():
     assert counts == [1, 1]
 
 
-def test_fork_is_refused_after_numpy_or_with_a_second_thread():
-    assert "numpy" in sys.modules and not pools.fork_is_safe()     # pytest imported numpy
-    code = ("import json, threading, time\nfrom jumpopt.sweep.pools import fork_is_safe\n"
-            "alone = fork_is_safe()\nthreading.Thread(target=time.sleep, args=(1,)).start()\n"
-            "print(json.dumps({'alone': alone, 'threaded': fork_is_safe()}))")
+def test_fork_is_refused_with_a_second_thread_of_python_or_of_a_library():
+    """A fresh process may fork; not once a Python thread runs, nor once numpy's BLAS has
+    started its threads (numpy imported without the thread-count variables, on ≥ 2 cores)."""
+    code = ("import json, os, sys, threading, time\n"
+            "from jumpopt.sweep.pools import fork_is_safe\n"
+            "alone = fork_is_safe()\n"
+            "for name in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):\n"
+            "    os.environ.pop(name, None)\n"
+            "import numpy\n"
+            "blas = fork_is_safe()\n"
+            "threading.Thread(target=time.sleep, args=(1,)).start()\n"
+            "print(json.dumps({'alone': alone, 'blas': blas, 'threaded': fork_is_safe()}))")
     answer = run_python(code)
-    assert answer == {"alone": sys.platform.startswith("linux"), "threaded": False}
+    linux = sys.platform.startswith("linux")
+    assert answer["alone"] is linux and answer["threaded"] is False
+    if (os.cpu_count() or 1) >= 2:
+        assert answer["blas"] is False
 
 
 def test_without_fork_the_workers_started_ahead_are_spawned():

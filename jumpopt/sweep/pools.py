@@ -103,15 +103,17 @@ def workers_started_ahead(executor: str, workers: int | None, scheduler: str | N
     * By default the workers are spawned and each imports the modules ``preload``, so that they
       import jumpopt while this process still imports it and reads the sweep (a worker takes
       about 0.6 s of CPU to import jumpopt).
-    * With ``fork``, when :func:`fork_is_safe`, this process imports ``preload`` itself, single
-      threaded (:func:`single_threaded_children`, set before numpy is imported, so the libraries
-      the workers inherit run one thread), and forks the workers from itself: they start with
-      everything imported and do not import it again, about 1 s of CPU less for two workers on
-      a 2-core machine, where the three processes' imports otherwise compete for the cores. A
-      forked worker inherits this whole process, so only a caller that owns its process asks for
-      it (the ``jumpopt sweep`` command); a pool started later (after a worker died) is spawned.
+    * With ``fork``, where numpy is not imported yet and :func:`fork_is_safe`, this process
+      imports ``preload`` itself (a module that is not installed is skipped: the task that needs
+      it reports that), with the variables of :func:`single_threaded_children` set first, so the
+      libraries the workers inherit run one thread, and, if the imports started no thread, forks
+      the workers from itself: they start with everything imported and do not import it again,
+      about 1 s of CPU less for two workers on a 2-core machine, where the three processes'
+      imports otherwise compete for the cores. A forked worker inherits this whole process, so
+      only a caller that owns its process asks for it (the ``jumpopt sweep`` and ``jumpopt
+      robustness`` commands); a pool started later (after a worker died) is spawned.
 
-    ``jumpopt sweep`` opens this before it imports the sweep machinery.
+    The commands open this before they import the rest of their machinery.
     """
     global _ahead
     if executor != "process" or scheduler is not None or (workers is not None and workers < 1):
@@ -119,12 +121,14 @@ def workers_started_ahead(executor: str, workers: int | None, scheduler: str | N
         return
     count = worker_count(workers)
     with single_threaded_children():
-        if fork and fork_is_safe():
+        pool = None
+        if fork and "numpy" not in sys.modules and fork_is_safe():
             for name in preload:
-                importlib.import_module(name)
-            pool = _forked_pool(count)
-            preload = ()
-        else:
+                with contextlib.suppress(ImportError):     # an optional extra: its own error later
+                    importlib.import_module(name)
+            if fork_is_safe():                             # the imports started no thread
+                pool, preload = _forked_pool(count), ()
+        if pool is None:
             pool = _spawned_pool(count)
         for _ in range(count):                    # one task each: the pool starts them all now
             pool.submit(_import_modules, preload)
@@ -137,13 +141,20 @@ def workers_started_ahead(executor: str, workers: int | None, scheduler: str | N
 
 
 def fork_is_safe() -> bool:
-    """Whether this process may fork sweep workers from itself: on Linux (where ``fork`` is
-    the start method the platform supports without caveats), with no thread but the main one
-    (a fork copies a lock another thread holds, locked for ever) and before numpy is imported
-    (its BLAS reads the thread count once, at import, and a forked worker inherits it)."""
-    return (sys.platform.startswith("linux")
-            and "fork" in multiprocessing.get_all_start_methods()
-            and threading.active_count() == 1 and "numpy" not in sys.modules)
+    """Whether this process may fork workers from itself now: on Linux (where ``fork`` is the
+    start method the platform supports without caveats), with no thread but the main one, neither
+    Python's nor a library's (``/proc/self/task``: a multi-threaded BLAS, for one): a fork copies
+    a lock another thread holds, locked for ever, and none of the threads.
+
+    :func:`workers_started_ahead` also forks only where numpy is not imported yet: numpy's BLAS
+    reads its thread count once, at import, and a forked worker inherits it."""
+    if not sys.platform.startswith("linux") or "fork" not in multiprocessing.get_all_start_methods():
+        return False
+    try:
+        native = len(os.listdir("/proc/self/task"))
+    except OSError:
+        return False
+    return threading.active_count() == 1 and native == 1
 
 
 def _forked_pool(workers: int) -> concurrent.futures.ProcessPoolExecutor:
