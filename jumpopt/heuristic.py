@@ -356,8 +356,9 @@ def plan_heuristic(problem: JumpProblem) -> PlanResult:
     trajectory = evaluate_samples(model, phi, t, q, qd, qdd)
     crossings = (None if problem.evaluation.mode == "paper" else
                  threshold_crossings(model, phi, plan.states, trajectory, problem.metrics))
-    metrics = summarize(model, phi, trajectory, problem.metrics, probe=probe, crossings=crossings)
     landing = paper_landing_estimate(model, phi, q[-1], qd[-1], trajectory.com_velocity[-1])
+    metrics = summarize(model, phi, trajectory, problem.metrics, probe=probe, landing=landing,
+                        crossings=crossings)
     phases = None
     if "flight" in problem.phases:
         trajectory, phases = with_free_flight(model, phi, trajectory, landing, count)
