@@ -662,6 +662,34 @@ def test_table_report_and_figures(local_run):
     assert manifest["digest"] == sweep.digest() and manifest["points"] == 8
 
 
+def test_figures_drawn_on_the_workers_equal_those_drawn_here(tmp_path, local_run):
+    """The process pool's workers draw the sweep's figures (their PNG bytes come back); drawn in
+    this process from the same records they are the same files, byte for byte."""
+    from jumpopt.sweep.report import write_figures
+    from jumpopt.sweep.store import read_sweep
+
+    sweep, _, out = local_run
+    here = write_figures(read_sweep(out, sweep), tmp_path / "here")
+    assert [p.name for p in here] == ["peak_torque.png", "margin_momentum.png", "feasibility.png"]
+    for path in here:
+        assert path.read_bytes() == (out / "figures" / path.name).read_bytes()
+
+
+def test_a_figure_its_worker_failed_to_draw_is_drawn_here(local_run):
+    import concurrent.futures
+
+    from jumpopt.sweep.report import figure_png
+    from jumpopt.sweep.run import _drawn
+    from jumpopt.sweep.store import read_sweep
+
+    sweep, _, out = local_run
+    failed: concurrent.futures.Future = concurrent.futures.Future()
+    failed.set_exception(concurrent.futures.process.BrokenProcessPool("a worker died"))
+    result = read_sweep(out, sweep)
+    assert _drawn(failed, result, "peak_torque") == figure_png(result, "peak_torque") == \
+        (out / "figures" / "peak_torque.png").read_bytes()
+
+
 def test_a_sweep_can_simulate_every_point(tmp_path):
     pytest.importorskip("mujoco")
     sweep = sweep_from_data(sweep_data([{"field": "tilt", "values": [0.0, 0.1]}],

@@ -16,9 +16,10 @@ Points that failed are left out of the curves (gaps), so a curve never shows a f
 
 from __future__ import annotations
 
+import io
 import math
 import statistics
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -26,8 +27,10 @@ from ..fileio import atomic_path, write_text
 from ..robot import JOINTS
 from .store import OUTCOMES, USABLE, SweepResult
 
-#: Figure names (files ``<name>.png``) and the function that draws each.
+#: Figure names (files ``<name>.png``), in the order they are written.
 FIGURES = ("peak_torque", "margin_momentum", "feasibility")
+#: The resolution [dots per inch] of the figures' PNG files.
+FIGURE_DPI = 110
 #: Fixed margins (fractions of the figure) of the line figures, a row of three panels 4 in high
 #: with titles and a suptitle: matplotlib's constrained layout, which measures every tick label
 #: at each draw, took 0.68 of the 1.44 s the two figures of the tilt sweep took to write.
@@ -182,22 +185,45 @@ def figure_feasibility(result: SweepResult) -> Any | None:
     return figure
 
 
+#: The function that draws each figure of :data:`FIGURES` (None where it does not apply).
+_DRAW: dict[str, Callable[[SweepResult], Any]] = {
+    "peak_torque": figure_peak_torque, "margin_momentum": figure_margin_momentum,
+    "feasibility": figure_feasibility}
+
+
 def sweep_figures(result: SweepResult) -> dict[str, Any]:
     """The figures of :data:`FIGURES` that apply to this sweep, by name."""
-    drawn = {"peak_torque": figure_peak_torque(result),
-             "margin_momentum": figure_margin_momentum(result),
-             "feasibility": figure_feasibility(result)}
+    drawn = {name: _DRAW[name](result) for name in FIGURES}
     return {name: figure for name, figure in drawn.items() if figure is not None}
 
 
-def write_figures(result: SweepResult, folder: str | Path) -> list[Path]:
-    """Write the figures as ``folder/<name>.png`` (atomically); return their paths."""
+def figure_png(result: SweepResult, name: str) -> bytes | None:
+    """The figure ``name`` (one of :data:`FIGURES`) of ``result`` as the PNG file
+    :func:`write_figures` writes, or None where it does not apply to this sweep. It runs in any
+    process (a sweep's worker draws one while another draws the next)."""
+    figure = _DRAW[name](result)
+    if figure is None:
+        return None
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=FIGURE_DPI)
+    return buffer.getvalue()
+
+
+def write_figures(result: SweepResult, folder: str | Path,
+                  render: Callable[[SweepResult, str], bytes | None] | None = None) -> list[Path]:
+    """Write the figures as ``folder/<name>.png`` (atomically); return their paths.
+
+    ``render(result, name)`` gives each figure's PNG (default :func:`figure_png` in this
+    process; a sweep passes one that draws them on its workers, all at once)."""
     folder = Path(folder)
     paths = []
-    for name, figure in sweep_figures(result).items():
+    for name in FIGURES:
+        png = (render or figure_png)(result, name)
+        if png is None:
+            continue
         path = folder / f"{name}.png"
         with atomic_path(path, suffix=".png") as temporary:
-            figure.savefig(temporary, dpi=110)
+            temporary.write_bytes(png)
         paths.append(path)
     return paths
 

@@ -2,16 +2,18 @@
 
 :func:`run_sweep` runs the points (:mod:`jumpopt.sweep.runner`, in the pools of
 :mod:`jumpopt.sweep.pools`: worker processes, a Dask cluster), saves each result as it finishes
-and resumes a killed sweep (:mod:`jumpopt.sweep.store`), and writes ``sweep.csv`` and the figures
-(:mod:`jumpopt.sweep.report`). Imports flow one way: spec ← store ← runner, report ← run.
+and resumes a killed sweep (:mod:`jumpopt.sweep.store`), and writes ``sweep.csv``, the report and
+the figures (:mod:`jumpopt.sweep.report`; the figures drawn on the workers, while the pool is still
+up). Imports flow one way: spec ← store ← runner, report ← run.
 """
 
 from __future__ import annotations
 
+from concurrent.futures import Future
 from pathlib import Path
 
-from .pools import SCHEDULER_TIMEOUT, check_scheduler
-from .report import write_figures, write_report
+from .pools import SCHEDULER_TIMEOUT, WorkerPool, check_scheduler
+from .report import FIGURES, figure_png, write_figures, write_report
 from .runner import run_tasks
 from .spec import Sweep, load_sweep
 from .store import SweepResult, SweepStore
@@ -40,11 +42,39 @@ def run_sweep(sweep: Sweep | str | Path, out: str | Path, *, workers: int | None
     if not isinstance(sweep, Sweep):
         sweep = load_sweep(sweep)
     store = SweepStore.open(out, sweep)
+    finished: list[SweepResult] = []
+
+    def finish(pool: WorkerPool) -> None:
+        finished.append(_write_outputs(store, figures, pool))
+
     run_tasks(sweep, store, workers=workers, executor=executor, scheduler=scheduler,
-              warm_start=warm_start, progress=progress)
+              warm_start=warm_start, progress=progress, then=finish)
+    return finished[0] if finished else _write_outputs(store, figures)
+
+
+def _write_outputs(store: SweepStore, figures: bool, pool: WorkerPool | None = None
+                   ) -> SweepResult:
+    """Write ``sweep.csv``, ``report.md`` and (``figures``) the figures of every point ``store``
+    holds; return that result. With the sweep's ``pool`` (still open, its workers idle), the
+    workers draw the figures, each one (:func:`~jumpopt.sweep.report.figure_png`: the PNG comes
+    back as bytes, this process writes it), while this process writes the table and the report;
+    a figure whose worker fails is drawn here."""
     result = store.result()
+    drawing = ({name: pool.submit(figure_png, result, name) for name in FIGURES}
+               if figures and pool is not None else {})
     store.write_table(result)
     write_report(result, store.folder / "report.md")
     if figures:
-        write_figures(result, store.folder / "figures")
+        write_figures(result, store.folder / "figures",
+                      render=lambda result, name: _drawn(drawing.get(name), result, name))
     return result
+
+
+def _drawn(future: Future | None, result: SweepResult, name: str) -> bytes | None:
+    """The PNG a worker drew (``future``), or drawn here when there is none or it failed."""
+    if future is not None:
+        try:
+            return future.result()
+        except Exception:       # noqa: BLE001 -- a dead pool, a worker without matplotlib
+            pass
+    return figure_png(result, name)

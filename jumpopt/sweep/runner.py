@@ -39,6 +39,7 @@ import socket
 import time
 import traceback
 from concurrent.futures.process import BrokenProcessPool
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -400,11 +401,12 @@ def _crash(sweep: Sweep, key: TaskKey, warm: TaskKey | None, error: BaseExceptio
 
 def run_tasks(sweep: Sweep, store: SweepStore, *, workers: int | None = None,
               executor: str = "process", scheduler: str | None = None, warm_start: bool = True,
-              progress: bool = False) -> None:
+              progress: bool = False, then: Callable[[WorkerPool], None] | None = None) -> None:
     """Run every task of ``sweep`` that ``store`` does not hold yet, saving each as it finishes.
 
     A worker process that dies takes its running tasks with it: they are retried once in a new
-    pool, then recorded as ``crash``.
+    pool, then recorded as ``crash``. ``then(pool)`` is called once every task is saved, before
+    the pool closes (not at all when ``store`` held every task already: no pool was started).
     """
     from tqdm import tqdm
 
@@ -421,6 +423,8 @@ def run_tasks(sweep: Sweep, store: SweepStore, *, workers: int | None = None,
             try:
                 with worker_pool(executor, workers, scheduler) as pool:
                     failures = _drive(sweep, store, scheduler_, pool, warm_start, bar, failures)
+                    if then is not None:
+                        then(pool)
                 return
             except _PoolDied as died:
                 if died.completed == 0:
