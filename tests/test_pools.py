@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import concurrent.futures
 import json
-import subprocess
 import os
 import struct
+import subprocess
 import sys
 import threading
 import time

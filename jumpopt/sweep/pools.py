@@ -144,7 +144,7 @@ def fork_is_safe() -> bool:
     """Whether this process may fork workers from itself now: on Linux (where ``fork`` is the
     start method the platform supports without caveats), with no thread but the main one, neither
     Python's nor a library's (``/proc/self/task``: a multi-threaded BLAS, for one): a fork copies
-    a lock another thread holds, locked for ever, and none of the threads.
+    the locks other threads hold, locked for ever, but not the threads that would release them.
 
     :func:`workers_started_ahead` also forks only where numpy is not imported yet: numpy's BLAS
     reads its thread count once, at import, and a forked worker inherits it."""
