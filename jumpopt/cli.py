@@ -279,16 +279,19 @@ def _add_robustness_command(commands) -> None:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from .compare import compare, parse_variant, select_variants
-    from .metrics import DENSE_SAMPLES
-    from .problem import load_problem
+    from .forking import owned_process
 
-    samples = DENSE_SAMPLES if args.samples is None else args.samples
-    names = [n.strip() for n in args.variants.split(",")] if args.variants else None
-    variants = select_variants(names) + tuple(parse_variant(text) for text in args.variant)
-    comparison = compare(load_problem(args.problem), variants, samples=samples,
-                         simulate=args.simulate, robustness=args.robustness)
-    comparison.write(args.out, figures=not args.no_figures)
+    with owned_process():                 # before numpy: it may fork its figures' writers
+        from .compare import compare, parse_variant, select_variants
+        from .metrics import DENSE_SAMPLES
+        from .problem import load_problem
+
+        samples = DENSE_SAMPLES if args.samples is None else args.samples
+        names = [n.strip() for n in args.variants.split(",")] if args.variants else None
+        variants = select_variants(names) + tuple(parse_variant(text) for text in args.variant)
+        comparison = compare(load_problem(args.problem), variants, samples=samples,
+                             simulate=args.simulate, robustness=args.robustness)
+        comparison.write(args.out, figures=not args.no_figures)
     codes = []
     for name, result in comparison.plans.items():
         m = result.metrics
@@ -312,6 +315,13 @@ def _compare(args: argparse.Namespace) -> int:
 
 
 def _plot(args: argparse.Namespace) -> int:
+    from .forking import owned_process
+
+    with owned_process():                 # before numpy: it may fork its figures' writers
+        return _write_plots(args)
+
+
+def _write_plots(args: argparse.Namespace) -> int:
     from .compare import COMPARISON_FILE, Comparison
     from .plots import write_figures
     from .result import PlanResult

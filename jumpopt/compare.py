@@ -22,8 +22,10 @@ on flat ground, 0 up to 3e-9).
 
 from __future__ import annotations
 
+import functools
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -33,6 +35,7 @@ import yaml
 from . import __version__
 from .errors import ProblemError, ResultError
 from .fileio import atomic_folder, rows_csv, write_json, write_text
+from .forking import run_jobs
 from .judge import judge
 from .metrics import DENSE_SAMPLES
 from .planners import Planner, make_planner
@@ -181,20 +184,23 @@ class Comparison:
         return folder
 
     def _write_files(self, folder: Path, figures: bool) -> None:
+        drawings: list[Callable[[], Any]] = []      # the figures, drawn at the end, all at once
         for name, result in self.plans.items():
             result.write(folder / PLANS_FOLDER / name)
             if name in self.simulations:        # MuJoCo's verdicts and overlay figure
-                self.simulations[name].write(folder / PLANS_FOLDER / name / SIMULATION_FOLDER,
-                                             figure=figures)
+                where = folder / PLANS_FOLDER / name / SIMULATION_FOLDER
+                self.simulations[name].write(where, figure=False)
+                if figures:
+                    drawings.append(functools.partial(self.simulations[name].write_figure, where))
             if name in self.robustness:         # the Monte-Carlo playback's summary and figures
                 self.robustness[name].write(folder / PLANS_FOLDER / name / ROBUSTNESS_FOLDER,
                                             figures=figures)
         write_text(folder / TABLE_FILE, self.to_csv())
         write_text(folder / REPORT_FILE, self.to_markdown())
         if figures:
-            from .plots import write_figures  # matplotlib only when figures are asked for
+            from .plots import figure_jobs  # matplotlib only when figures are asked for
 
-            write_figures(self.plans, folder)
+            run_jobs([*drawings, *figure_jobs(self.plans, folder)])
         write_json(folder / COMPARISON_FILE, self.to_data())
 
     @classmethod

@@ -4,8 +4,9 @@ Every ``*_figure`` function takes a list of :class:`PlottedPlan` (from :func:`pl
 returns a :class:`matplotlib.figure.Figure`; nothing is shown and nothing global is set (figures are
 made with the Agg canvas, not pyplot). :func:`write_figures` writes them all, as PNG and PDF, and
 :func:`write_animation` an animated GIF (matplotlib's Pillow writer); each file is written to a
-temporary name and renamed, so an image is never half written. matplotlib is imported only here,
-and only when a figure is made.
+temporary name and renamed, so an image is never half written. In a command's own process the
+figures are drawn on processes forked from it, each a few (:func:`jumpopt.forking.run_jobs`; the
+same files). matplotlib is imported only here, and only when a figure is made.
 
 The curves are the plans' motion on the dense grid the metrics are judged on
 (:func:`jumpopt.judge.dense_motion`); plans sampled in the paper's mode are drawn at their samples.
@@ -14,8 +15,9 @@ Axes: time in ms; positions in mm, horizontal y (from the toe) against height x,
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -25,6 +27,7 @@ import numpy as np
 from .errors import ProblemError
 from .fileio import atomic_path
 from .flight import FlightPath, flight_path
+from .forking import run_jobs
 from .judge import dense_motion, judge
 from .metrics import DENSE_SAMPLES
 from .plane import normal as plane_normal
@@ -528,7 +531,19 @@ def whole_jump_figure(plans: Sequence[PlottedPlan]) -> Figure | None:
 def write_figures(results: Mapping[str, PlanResult], folder: str | Path,
                   formats: Sequence[str] = ("png", "pdf"), animation: bool = True,
                   samples: int = DENSE_SAMPLES) -> list[Path]:
-    """Write every figure of :data:`FIGURES` (each in ``formats``) and the GIF to ``folder``."""
+    """Write every figure of :data:`FIGURES` (each in ``formats``) and the GIF to ``folder``, on
+    processes forked from this one where that is safe (:func:`jumpopt.forking.run_jobs`)."""
+    return [path for paths in run_jobs(figure_jobs(results, folder, formats, animation, samples))
+            for path in paths]
+
+
+def figure_jobs(results: Mapping[str, PlanResult], folder: str | Path,
+                formats: Sequence[str] = ("png", "pdf"), animation: bool = True,
+                samples: int = DENSE_SAMPLES) -> list[Callable[[], list[Path]]]:
+    """The writes of :func:`write_figures`, each a job returning the paths it wrote (one figure in
+    every format, the whole jump's figure when there is one, the GIF), for
+    :func:`jumpopt.forking.run_jobs`: independent of one another, each file written atomically.
+    The plans' dense motions are computed here, once, for all of them."""
     folder = Path(folder)
     plans = plotted_plans(results, samples)
     makers = {
@@ -541,14 +556,17 @@ def write_figures(results: Mapping[str, PlanResult], folder: str | Path,
         "ground_reaction": ground_reaction_figure,
         "flight": flight_figure,
         "pushoff_strip": pushoff_strip_figure,
+        "whole_jump": whole_jump_figure,
     }
-    written = []
-    for stem in FIGURES:
+
+    def figure_files(stem: str) -> list[Path]:
         figure = makers[stem](plans)
-        written += [save_figure(figure, folder / f"{stem}.{suffix}") for suffix in formats]
-    whole = whole_jump_figure(plans)
-    if whole is not None:
-        written += [save_figure(whole, folder / f"whole_jump.{suffix}") for suffix in formats]
+        if figure is None:                     # the whole jump's figure of plans without one
+            return []
+        return [save_figure(figure, folder / f"{stem}.{suffix}") for suffix in formats]
+
+    jobs: list[Callable[[], list[Path]]] = [functools.partial(figure_files, stem)
+                                            for stem in (*FIGURES, "whole_jump")]
     if animation:
-        written.append(write_animation(plans, folder / ANIMATION))
-    return written
+        jobs.append(lambda: [write_animation(plans, folder / ANIMATION)])
+    return jobs

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import pytest
 
-from conftest import make_problem
+from conftest import REPO, make_problem
 from jumpopt import plots
 from jumpopt.heuristic import plan_heuristic
 from jumpopt.planners import make_planner
@@ -121,3 +124,19 @@ def test_joint_limits_are_drawn_and_an_off_scale_zmp_is_clipped(plans):
         assert not ydata or max(ydata) <= high
     assert any(line.get_marker() == "^" for line in top.get_lines())
     assert any("off the scale" in text.get_text() for text in top.texts)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"),
+                    reason="figures are drawn on forked workers on Linux")
+def test_the_plot_command_draws_on_forked_workers_the_figures_drawn_here(tmp_path, results):
+    """`jumpopt plot` as its own process draws the figures on forked workers; drawn here, in
+    pytest's process (one after the other), they are the same PNG files, byte for byte."""
+    folders = [result.write(tmp_path / name) for name, result in results.items()]
+    subprocess.run([sys.executable, "-m", "jumpopt", "plot", *map(str, folders), "--out",
+                    str(tmp_path / "forked"), "--no-animation"], check=True, capture_output=True,
+                   timeout=300, cwd=REPO)
+    read = {folder.name: PlanResult.read(folder) for folder in folders}
+    here = plots.write_figures(read, tmp_path / "here", formats=("png",), animation=False)
+    assert len(here) >= len(plots.FIGURES)
+    for path in here:
+        assert path.read_bytes() == (tmp_path / "forked" / path.name).read_bytes(), path.name

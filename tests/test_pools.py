@@ -131,7 +131,7 @@ def test_fork_is_refused_with_a_second_thread_of_python_or_of_a_library():
     """A fresh process may fork; not once a Python thread runs, nor once numpy's BLAS has
     started its threads (numpy imported without the thread-count variables, on ≥ 2 cores)."""
     code = ("import json, os, sys, threading, time\n"
-            "from jumpopt.sweep.pools import fork_is_safe\n"
+            "from jumpopt.forking import fork_is_safe\n"
             "alone = fork_is_safe()\n"
             "for name in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):\n"
             "    os.environ.pop(name, None)\n"

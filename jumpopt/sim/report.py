@@ -92,8 +92,14 @@ class SimulationReport:
         folder.mkdir(parents=True, exist_ok=True)
         write_text(folder / TRACE_FILE, self.trace.to_csv())
         if figure:
-            image = self.figure()          # a bare Figure: no pyplot state to close
-            with atomic_path(folder / FIGURE_FILE, suffix=".png") as temporary:
-                image.savefig(temporary, dpi=100)
+            self.write_figure(folder)
         write_json(folder / SIMULATION_FILE, self.to_dict())
         return folder
+
+    def write_figure(self, folder: str | Path) -> Path:
+        """Write ``simulation.png`` to ``folder`` (atomically); return its path."""
+        path = Path(folder) / FIGURE_FILE
+        image = self.figure()              # a bare Figure: no pyplot state to close
+        with atomic_path(path, suffix=".png") as temporary:
+            image.savefig(temporary, dpi=100)
+        return path

@@ -1,4 +1,4 @@
-"""Where a sweep's tasks run: a pool of spawned processes, a Dask cluster, or this process.
+"""Where a sweep's tasks run: a pool of worker processes, a Dask cluster, or this process.
 
 Each pool is a context manager yielding a :class:`WorkerPool`: ``submit(fn, arg)`` returning a
 :class:`concurrent.futures.Future`, and the number of tasks that run at once. The sweep loop
@@ -15,21 +15,19 @@ import os
 import re
 import socket
 import sys
-import threading
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
 from ..errors import ProblemError
+from ..forking import fork_is_safe, forked_pool, single_threaded_children
 
 EXECUTORS = ("process", "dask", "serial")
 #: How long [s] a Dask scheduler may take to accept a connection and answer its handshake.
 SCHEDULER_TIMEOUT = 10.0
 _SCHEDULER_ADDRESS = re.compile(r"^(?P<scheme>tcp|tls)://(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9.-]+)"
                                 r":(?P<port>[0-9]{1,5})$")
-#: Thread-count variables set to 1 for worker processes (see single_threaded_children).
-THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 #: How long [s] a dead worker process may leave its pool's futures pending before
@@ -51,26 +49,9 @@ class WorkerPool:
 
 
 @contextlib.contextmanager
-def single_threaded_children() -> Iterator[None]:
-    """While open, processes started from here run their OpenMP and BLAS code on one thread
-    (the variables of :data:`THREAD_VARIABLES` that the user has not set are set to 1).
-
-    Each worker solves one point at a time, so the parallelism is across processes; threads
-    inside each worker only contend for the same cores (as Dask's nanny, which does the same).
-    """
-    added = [name for name in THREAD_VARIABLES if name not in os.environ]
-    os.environ.update(dict.fromkeys(added, "1"))
-    try:
-        yield
-    finally:
-        for name in added:
-            os.environ.pop(name, None)
-
-
-@contextlib.contextmanager
 def process_pool(workers: int) -> Iterator[WorkerPool]:
     """``workers`` spawned processes (they import jumpopt from this process's ``sys.path``),
-    each single-threaded (:func:`single_threaded_children`); the workers started ahead by
+    each single-threaded (:func:`~jumpopt.forking.single_threaded_children`); the workers started ahead by
     :func:`workers_started_ahead` when they are as many."""
     ahead = _take_ahead(workers)
     with single_threaded_children(), ahead or _spawned_pool(workers) as pool:
@@ -103,15 +84,16 @@ def workers_started_ahead(executor: str, workers: int | None, scheduler: str | N
     * By default the workers are spawned and each imports the modules ``preload``, so that they
       import jumpopt while this process still imports it and reads the sweep (a worker takes
       about 0.6 s of CPU to import jumpopt).
-    * With ``fork``, where numpy is not imported yet and :func:`fork_is_safe`, this process
-      imports ``preload`` itself (a module that is not installed is skipped: the task that needs
-      it reports that), with the variables of :func:`single_threaded_children` set first, so the
-      libraries the workers inherit run one thread, and, if the imports started no thread, forks
-      the workers from itself: they start with everything imported and do not import it again,
-      about 1 s of CPU less for two workers on a 2-core machine, where the three processes'
-      imports otherwise compete for the cores. A forked worker inherits this whole process, so
-      only a caller that owns its process asks for it (the ``jumpopt sweep`` and ``jumpopt
-      robustness`` commands); a pool started later (after a worker died) is spawned.
+    * With ``fork``, where numpy is not imported yet and :func:`~jumpopt.forking.fork_is_safe`,
+      this process imports ``preload`` itself (a module that is not installed is skipped: the task
+      that needs it reports that), with the variables of
+      :func:`~jumpopt.forking.single_threaded_children` set first, so the libraries the workers
+      inherit run one thread, and, if the imports started no thread, forks the workers from itself:
+      they start with everything imported and do not import it again, about 1 s of CPU less for two
+      workers on a 2-core machine, where the three processes' imports otherwise compete for the
+      cores. A forked worker inherits this whole process, so only a caller that owns its process
+      asks for it (the ``jumpopt sweep`` and ``jumpopt robustness`` commands); a pool started later
+      (after a worker died) is spawned.
 
     The commands open this before they import the rest of their machinery.
     """
@@ -127,7 +109,7 @@ def workers_started_ahead(executor: str, workers: int | None, scheduler: str | N
                 with contextlib.suppress(ImportError):     # an optional extra: its own error later
                     importlib.import_module(name)
             if fork_is_safe():                             # the imports started no thread
-                pool, preload = _forked_pool(count), ()
+                pool, preload = forked_pool(count), ()
         if pool is None:
             pool = _spawned_pool(count)
         for _ in range(count):                    # one task each: the pool starts them all now
@@ -138,43 +120,6 @@ def workers_started_ahead(executor: str, workers: int | None, scheduler: str | N
     finally:
         if _take_ahead(count) is pool:
             _stop(pool)
-
-
-def fork_is_safe() -> bool:
-    """Whether this process may fork workers from itself now: on Linux (where ``fork`` is the
-    start method the platform supports without caveats), with no thread but the main one, neither
-    Python's nor a library's (``/proc/self/task``: a multi-threaded BLAS, for one): a fork copies
-    the locks other threads hold, locked for ever, but not the threads that would release them.
-
-    :func:`workers_started_ahead` also forks only where numpy is not imported yet: numpy's BLAS
-    reads its thread count once, at import, and a forked worker inherits it."""
-    if not sys.platform.startswith("linux") or "fork" not in multiprocessing.get_all_start_methods():
-        return False
-    try:
-        native = len(os.listdir("/proc/self/task"))
-    except OSError:
-        return False
-    return threading.active_count() == 1 and native == 1
-
-
-def _forked_pool(workers: int) -> concurrent.futures.ProcessPoolExecutor:
-    """A pool whose workers are forked from this process, all at its first submit (before the
-    pool starts its own thread: :class:`~concurrent.futures.ProcessPoolExecutor` forks every
-    worker up front with the ``fork`` context)."""
-    global _forked_from
-    _forked_from = os.getpid()
-    return concurrent.futures.ProcessPoolExecutor(
-        max_workers=workers, mp_context=multiprocessing.get_context("fork"))
-
-
-#: The process that forked this one's pool (:func:`_forked_pool`), or None: in a forked worker it
-#: is the parent's pid; a spawned worker imports this module afresh and holds None.
-_forked_from: int | None = None
-
-
-def forked_worker() -> bool:
-    """Whether this process is a worker forked by :func:`_forked_pool`."""
-    return _forked_from is not None and _forked_from != os.getpid()
 
 
 def _take_ahead(workers: int) -> concurrent.futures.ProcessPoolExecutor | None:

@@ -48,12 +48,13 @@ import numpy as np
 
 from ..errors import JumpoptError, ResultError
 from ..fileio import json_text
+from ..forking import THREAD_VARIABLES, forked_worker
 from ..judge import with_verdict
 from ..planners import FunctionPlanner, Planner, make_planner
 from ..problem import problem_from_data
 from ..result import SOLUTION_FILE, SUMMARY_FILE, TRAJECTORY_FILE, PlanResult, WarmStart
 from ..sim import SIMULATION_FILE
-from .pools import THREAD_VARIABLES, WorkerPool, forked_worker, worker_pool
+from .pools import WorkerPool, worker_pool
 from .spec import Sweep
 from .store import USABLE, PointRecord, SweepStore
 
@@ -181,7 +182,7 @@ def solve_point(task: dict[str, Any]) -> dict[str, Any]:
 
 def worker_environment() -> dict[str, Any]:
     """Where a worker runs, which jumpopt it imports, whether it was forked
-    (:func:`~jumpopt.sweep.pools.forked_worker`) and its thread-count variables (a check of how
+    (:func:`~jumpopt.forking.forked_worker`) and its thread-count variables (a check of how
     the pool started it)."""
     import sys
 

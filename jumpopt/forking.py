@@ -1,0 +1,131 @@
+"""Worker processes forked from this one: when it is safe, how threads are kept out, and a runner
+of independent jobs (a command's figures) on forked copies of this process.
+
+A forked process starts as a copy of this one, with everything imported and every object the
+jobs use, so nothing but their results is sent between processes. It is safe only where this
+process has no other thread (:func:`fork_is_safe`) and where the caller owns the process: the
+``jumpopt`` commands, which open :func:`owned_process` for their whole run, never a library
+call inside someone else's program.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import contextlib
+import multiprocessing
+import os
+import sys
+import threading
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any
+
+#: Thread-count variables set to 1 for processes started from here (see
+#: :func:`single_threaded_children`).
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextlib.contextmanager
+def single_threaded_children() -> Iterator[None]:
+    """While open, processes started from here run their OpenMP and BLAS code on one thread
+    (the variables of :data:`THREAD_VARIABLES` that the user has not set are set to 1).
+
+    Each worker solves one point at a time, so the parallelism is across processes; threads
+    inside each worker only contend for the same cores (as Dask's nanny, which does the same).
+    Libraries loaded while it is open, in this process too, read the variables once as they load
+    (numpy's BLAS; CasADi's, which IPOPT's MUMPS calls): a command that opens it before numpy is
+    imported (:func:`owned_process`) runs single-threaded itself. Its own numerics lose nothing
+    by that here (IPOPT's BLAS runs one thread anyway, see :mod:`jumpopt.blas`; the rest is
+    small).
+    """
+    added = [name for name in THREAD_VARIABLES if name not in os.environ]
+    os.environ.update(dict.fromkeys(added, "1"))
+    try:
+        yield
+    finally:
+        for name in added:
+            os.environ.pop(name, None)
+
+
+#: Whether this process is a command's own (:func:`owned_process`): only then may
+#: :func:`run_jobs` fork it.
+_owned = False
+
+
+@contextlib.contextmanager
+def owned_process() -> Iterator[None]:
+    """For a command's whole run, opened before numpy is imported: this process is the command's
+    own, so :func:`run_jobs` may fork workers from it, and its numerical libraries load
+    single-threaded (:func:`single_threaded_children`) so that no library thread stands in the
+    way (:func:`fork_is_safe`)."""
+    global _owned
+    previous = _owned
+    with single_threaded_children():
+        _owned = True
+        try:
+            yield
+        finally:
+            _owned = previous
+
+
+def fork_is_safe() -> bool:
+    """Whether this process may fork workers from itself now: on Linux (where ``fork`` is the
+    start method the platform supports without caveats), with no thread but the main one, neither
+    Python's nor a library's (``/proc/self/task``: a multi-threaded BLAS, for one): a fork copies
+    the locks other threads hold, locked for ever, but not the threads that would release them."""
+    if not sys.platform.startswith("linux") or "fork" not in multiprocessing.get_all_start_methods():
+        return False
+    try:
+        native = len(os.listdir("/proc/self/task"))
+    except OSError:
+        return False
+    return threading.active_count() == 1 and native == 1
+
+
+def forked_pool(workers: int) -> concurrent.futures.ProcessPoolExecutor:
+    """A pool whose workers are forked from this process, all at its first submit (before the
+    pool starts its own thread: :class:`~concurrent.futures.ProcessPoolExecutor` forks every
+    worker up front with the ``fork`` context)."""
+    global _forked_from
+    _forked_from = os.getpid()
+    return concurrent.futures.ProcessPoolExecutor(
+        max_workers=workers, mp_context=multiprocessing.get_context("fork"))
+
+
+#: The process that forked this one's pool (:func:`forked_pool`), or None: in a forked worker it
+#: is the parent's pid; a spawned worker imports this module afresh and holds None.
+_forked_from: int | None = None
+
+
+def forked_worker() -> bool:
+    """Whether this process is a worker forked by :func:`forked_pool`."""
+    return _forked_from is not None and _forked_from != os.getpid()
+
+
+#: The jobs of the :func:`run_jobs` call in progress (a forked worker finds them here).
+_jobs: list[Callable[[], Any]] = []
+
+
+def run_jobs(jobs: Sequence[Callable[[], Any]], workers: int | None = None) -> list[Any]:
+    """Each job's result, in order: on up to ``workers`` (default: the cores) worker processes
+    forked from this one when there are two or more jobs and cores, this process is a command's
+    own (:func:`owned_process`) and :func:`fork_is_safe`; else here, one after the other.
+
+    A job is called without arguments in a copy of this process, so it may use any object this
+    process holds; its result (and an exception it raises, re-raised here) must pickle. Jobs that
+    write files write them from the workers: each write must be whole on its own (atomic).
+    """
+    count = min(len(jobs), workers or os.cpu_count() or 1)
+    if count < 2 or not _owned or not fork_is_safe():
+        return [job() for job in jobs]
+    global _jobs
+    _jobs = list(jobs)
+    try:
+        with forked_pool(count) as pool:
+            return list(pool.map(_run_job, range(len(jobs))))
+    finally:
+        _jobs = []
+
+
+def _run_job(index: int) -> Any:
+    """In a forked worker: job ``index`` of the :func:`run_jobs` call that forked it."""
+    return _jobs[index]()

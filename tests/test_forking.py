@@ -1,0 +1,63 @@
+"""Jobs on processes forked from a command's own process (jumpopt.forking): only where the process
+is a command's own and has no other thread; the same results, in order, errors re-raised."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from conftest import REPO
+from jumpopt import forking
+
+LINUX = sys.platform.startswith("linux")
+
+
+def run_python(code: str) -> dict:
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120, check=True, cwd=REPO)
+    return json.loads(done.stdout.splitlines()[-1])
+
+
+def test_jobs_of_a_library_call_run_here_in_order():
+    """Not a command's own process (here: pytest's): every job runs in this process."""
+    results = forking.run_jobs([lambda k=k: (k, os.getpid()) for k in range(4)])
+    assert results == [(k, os.getpid()) for k in range(4)]
+
+
+OWNED = """
+import json, os
+from jumpopt import forking
+big = list(range(100_000))            # made before the fork: the workers use it as it is
+with forking.owned_process():
+    results = forking.run_jobs([lambda k=k: (k, os.getpid(), sum(big)) for k in range(5)])
+    try:
+        forking.run_jobs([lambda: 1, lambda: int("not a number")])
+        error = None
+    except ValueError as exc:
+        error = str(exc)
+print(json.dumps({"pid": os.getpid(), "results": results, "error": error}))
+"""
+
+
+@pytest.mark.skipif(not LINUX, reason="jobs are forked on Linux")
+def test_jobs_of_a_command_run_on_forked_workers_in_order_and_raise_here():
+    run = run_python(OWNED)
+    results = run["results"]
+    assert [r[0] for r in results] == list(range(5))
+    assert all(r[2] == sum(range(100_000)) for r in results)
+    workers = {r[1] for r in results}
+    assert run["pid"] not in workers and 1 <= len(workers) <= (os.cpu_count() or 1)
+    assert run["error"] == "invalid literal for int() with base 10: 'not a number'"
+
+
+@pytest.mark.skipif(not LINUX, reason="jobs are forked on Linux")
+def test_a_command_with_a_second_thread_runs_its_jobs_itself():
+    code = OWNED.replace("with forking.owned_process():",
+                         "import threading, time\nthreading.Thread(target=time.sleep, args=(2,))"
+                         ".start()\nwith forking.owned_process():")
+    run = run_python(code)
+    assert {r[1] for r in run["results"]} == {run["pid"]}
