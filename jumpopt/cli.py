@@ -237,10 +237,11 @@ def _add_model_commands(commands) -> None:
 
 
 def _robustness(args: argparse.Namespace) -> int:
+    from .forking import owned_process
     from .sweep.pools import workers_started_ahead
 
-    with workers_started_ahead("process", args.workers, args.scheduler,
-                               preload=("jumpopt.robust.runs", "mujoco"), fork=True):
+    with owned_process(), workers_started_ahead("process", args.workers, args.scheduler,
+                                                preload=("jumpopt.robust.runs", "mujoco")):
         from .robust import load_spec, run_robustness
 
         result = run_robustness(args.result, args.runs, args.out, spec=load_spec(args.perturb),
@@ -342,10 +343,12 @@ def _write_plots(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
+    from .forking import owned_process
     from .sweep.pools import workers_started_ahead
 
-    with workers_started_ahead(args.executor, args.workers, args.scheduler,
-                               preload=("jumpopt.sweep.runner", "jumpopt.optimizer"), fork=True):
+    with owned_process(), workers_started_ahead(args.executor, args.workers, args.scheduler,
+                                                preload=("jumpopt.sweep.runner",
+                                                         "jumpopt.optimizer")):
         from .sweep import run_sweep
 
         result = run_sweep(Path(args.sweep), args.out, workers=args.workers,

@@ -67,6 +67,11 @@ def owned_process() -> Iterator[None]:
             _owned = previous
 
 
+def process_is_owned() -> bool:
+    """Whether this process is a command's own (inside :func:`owned_process`)."""
+    return _owned
+
+
 def fork_is_safe() -> bool:
     """Whether this process may fork workers from itself now: on Linux (where ``fork`` is the
     start method the platform supports without caveats), with no thread but the main one, neither

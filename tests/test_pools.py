@@ -15,6 +15,7 @@ from concurrent.futures.process import BrokenProcessPool
 
 import pytest
 
+from jumpopt import forking
 from jumpopt.sweep import pools
 from jumpopt.sweep.pools import process_pool
 from jumpopt.sweep.runner import _finished
@@ -73,9 +74,10 @@ def test_a_worker_dying_mid_send_breaks_the_pool_instead_of_hanging(monkeypatch)
 # -- workers forked by the command -------------------------------------------------------------
 FORKED_POOL = """
 import ctypes, json, os, pathlib, sys
+from jumpopt.forking import owned_process
 from jumpopt.sweep.pools import process_pool, workers_started_ahead
-with workers_started_ahead("process", 2, fork=True,
-                           preload=("jumpopt.sweep.runner", "jumpopt_no_such_extra")):
+with owned_process(), workers_started_ahead(
+        "process", 2, preload=("jumpopt.sweep.runner", "jumpopt_no_such_extra")):
     from jumpopt.sweep.runner import worker_environment
     with process_pool(2) as pool:
         environments = [pool.submit(worker_environment).result() for _ in range(4)]
@@ -148,7 +150,7 @@ def test_fork_is_refused_with_a_second_thread_of_python_or_of_a_library():
 
 def test_without_fork_the_workers_started_ahead_are_spawned():
     """After numpy is imported (here: by pytest), the command's workers are spawned."""
-    with pools.workers_started_ahead("process", 2, preload=(), fork=True):
+    with forking.owned_process(), pools.workers_started_ahead("process", 2, preload=()):
         from jumpopt.sweep.runner import worker_environment
 
         with process_pool(2) as pool:

@@ -10,7 +10,9 @@ checks.
 from __future__ import annotations
 
 import concurrent.futures
+import functools
 import hashlib
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -18,6 +20,7 @@ from typing import Any
 from .. import __version__
 from ..errors import ProblemError
 from ..fileio import atomic_path, write_json, write_text
+from ..forking import run_jobs
 from ..result import PlanResult
 from ..sim.plan import read_plan
 from ..sim.run import check_simulable, import_mujoco
@@ -59,16 +62,23 @@ class RobustnessResult:
         """Write ``robustness.json``, ``robustness.csv`` and (``figures``) the two figures."""
         folder = Path(folder)
         write_text(folder / CSV_FILE, csv_text(self.records))
-        if figures:
+        if figures:       # each drawn whole on its own (forked, in a command's own process)
             plan = self.manifest["plan"]
             title = f"{plan['name'] or 'plan'} ({plan['method']}), φ = {plan['tilt']:.4g} rad"
-            for name, figure in ((SUCCESS_FIGURE, success_figure(self.records, title)),
-                                 (DISTRIBUTION_FIGURE,
-                                  distribution_figure(self.records, self.nominal, title))):
-                with atomic_path(folder / name, suffix=".png") as temporary:
-                    figure.savefig(temporary, dpi=100)
+            run_jobs([functools.partial(_write_figure, folder / SUCCESS_FIGURE, success_figure,
+                                        self.records, title),
+                      functools.partial(_write_figure, folder / DISTRIBUTION_FIGURE,
+                                        distribution_figure, self.records, self.nominal, title)])
         write_json(folder / JSON_FILE, self.to_data())
         return folder
+
+
+def _write_figure(path: Path, draw: Callable[..., Any], *arguments: Any) -> Path:
+    """Draw the figure ``draw(*arguments)`` and write it to ``path`` (PNG, atomically)."""
+    figure = draw(*arguments)
+    with atomic_path(path, suffix=".png") as temporary:
+        figure.savefig(temporary, dpi=100)
+    return path
 
 
 def _plan_identity(plan: PlanResult, folder: str) -> dict[str, Any]:

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..errors import ProblemError
-from ..forking import fork_is_safe, forked_pool, single_threaded_children
+from ..forking import fork_is_safe, forked_pool, process_is_owned, single_threaded_children
 
 EXECUTORS = ("process", "dask", "serial")
 #: How long [s] a Dask scheduler may take to accept a connection and answer its handshake.
@@ -75,7 +75,7 @@ _ahead: tuple[concurrent.futures.ProcessPoolExecutor, int] | None = None
 
 @contextlib.contextmanager
 def workers_started_ahead(executor: str, workers: int | None, scheduler: str | None = None,
-                          preload: tuple[str, ...] = (), fork: bool = False) -> Iterator[None]:
+                          preload: tuple[str, ...] = ()) -> Iterator[None]:
     """Start the worker processes of a sweep now, so that they are ready when its first
     :func:`process_pool` of as many workers takes them. On exit, workers that no pool took are
     stopped. Only for the process executor (``executor`` and ``scheduler`` as for
@@ -84,15 +84,13 @@ def workers_started_ahead(executor: str, workers: int | None, scheduler: str | N
     * By default the workers are spawned and each imports the modules ``preload``, so that they
       import jumpopt while this process still imports it and reads the sweep (a worker takes
       about 0.6 s of CPU to import jumpopt).
-    * With ``fork``, where numpy is not imported yet and :func:`~jumpopt.forking.fork_is_safe`,
-      this process imports ``preload`` itself (a module that is not installed is skipped: the task
-      that needs it reports that), with the variables of
-      :func:`~jumpopt.forking.single_threaded_children` set first, so the libraries the workers
-      inherit run one thread, and, if the imports started no thread, forks the workers from itself:
-      they start with everything imported and do not import it again, about 1 s of CPU less for two
+    * In a command's own process (:func:`~jumpopt.forking.owned_process`), where numpy is not
+      imported yet and :func:`~jumpopt.forking.fork_is_safe`, this process imports ``preload``
+      itself (a module that is not installed is skipped: the task that needs it reports that),
+      single-threaded, and, if the imports started no thread, forks the workers from itself: they
+      start with everything imported and do not import it again, about 1 s of CPU less for two
       workers on a 2-core machine, where the three processes' imports otherwise compete for the
-      cores. A forked worker inherits this whole process, so only a caller that owns its process
-      asks for it (the ``jumpopt sweep`` and ``jumpopt robustness`` commands); a pool started later
+      cores (the ``jumpopt sweep`` and ``jumpopt robustness`` commands). A pool started later
       (after a worker died) is spawned.
 
     The commands open this before they import the rest of their machinery.
@@ -104,7 +102,7 @@ def workers_started_ahead(executor: str, workers: int | None, scheduler: str | N
     count = worker_count(workers)
     with single_threaded_children():
         pool = None
-        if fork and "numpy" not in sys.modules and fork_is_safe():
+        if process_is_owned() and "numpy" not in sys.modules and fork_is_safe():
             for name in preload:
                 with contextlib.suppress(ImportError):     # an optional extra: its own error later
                     importlib.import_module(name)
