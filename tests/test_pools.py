@@ -108,8 +108,8 @@ def test_the_command_forks_its_workers_with_jumpopt_imported_and_one_thread():
     modules it imported before forking and the thread-count variables set to 1."""
     run = run_python(FORKED_POOL)
     environments = run["environments"]
-    assert {e["pid"] for e in environments} - {run["pid"]} == {e["pid"] for e in environments}
-    assert len({e["pid"] for e in environments}) == 2
+    workers = {e["pid"] for e in environments}       # which worker takes a task is the pool's
+    assert run["pid"] not in workers and 1 <= len(workers) <= 2
     for environment in environments:
         assert environment["forked"] is True
         assert "jumpopt.sweep.runner" in environment["modules"]
