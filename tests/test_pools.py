@@ -131,20 +131,22 @@ def test_forked_workers_run_numpy_on_one_thread():
 
 def test_fork_is_refused_with_a_second_thread_of_python_or_of_a_library():
     """A fresh process may fork; not once a Python thread runs, nor once numpy's BLAS has
-    started its threads (numpy imported without the thread-count variables, on ≥ 2 cores)."""
-    code = ("import json, os, sys, threading, time\n"
+    started threads of its own (numpy imported without the thread-count variables)."""
+    code = (BLAS_THREADS + "import json, os, sys, threading, time\n"
             "from jumpopt.forking import fork_is_safe\n"
             "alone = fork_is_safe()\n"
-            "for name in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):\n"
+            "for name in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS',\n"
+            "             'GOTO_NUM_THREADS'):\n"
             "    os.environ.pop(name, None)\n"
-            "import numpy\n"
+            "blas_threads = numpy_blas_threads()\n"
             "blas = fork_is_safe()\n"
             "threading.Thread(target=time.sleep, args=(1,)).start()\n"
-            "print(json.dumps({'alone': alone, 'blas': blas, 'threaded': fork_is_safe()}))")
+            "print(json.dumps({'alone': alone, 'blas_threads': blas_threads, 'blas': blas,\n"
+            "                  'threaded': fork_is_safe()}))")
     answer = run_python(code)
     linux = sys.platform.startswith("linux")
     assert answer["alone"] is linux and answer["threaded"] is False
-    if (os.cpu_count() or 1) >= 2:
+    if (answer["blas_threads"] or 1) > 1:                # numpy's BLAS started threads
         assert answer["blas"] is False
 
 
