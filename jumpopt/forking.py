@@ -54,9 +54,10 @@ _owned = False
 @contextlib.contextmanager
 def owned_process() -> Iterator[None]:
     """For a command's whole run, opened before numpy is imported: this process is the command's
-    own, so :func:`run_jobs` may fork workers from it, and its numerical libraries load
-    single-threaded (:func:`single_threaded_children`) so that no library thread stands in the
-    way (:func:`fork_is_safe`)."""
+    own, so :func:`run_jobs` and :func:`jumpopt.sweep.pools.workers_started_ahead` may fork
+    workers from it, and its numerical libraries load single-threaded
+    (:func:`single_threaded_children`) so that no library thread stands in the way
+    (:func:`fork_is_safe`)."""
     global _owned
     previous = _owned
     with single_threaded_children():
