@@ -200,7 +200,7 @@ class Comparison:
         if figures:
             from .plots import figure_jobs  # matplotlib only when figures are asked for
 
-            run_jobs([*drawings, *figure_jobs(self.plans, folder)])
+            run_jobs([*figure_jobs(self.plans, folder), *drawings])   # the longest first
         write_json(folder / COMPARISON_FILE, self.to_data())
 
     @classmethod

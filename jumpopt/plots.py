@@ -531,19 +531,24 @@ def whole_jump_figure(plans: Sequence[PlottedPlan]) -> Figure | None:
 def write_figures(results: Mapping[str, PlanResult], folder: str | Path,
                   formats: Sequence[str] = ("png", "pdf"), animation: bool = True,
                   samples: int = DENSE_SAMPLES) -> list[Path]:
-    """Write every figure of :data:`FIGURES` (each in ``formats``) and the GIF to ``folder``, on
-    processes forked from this one where that is safe (:func:`jumpopt.forking.run_jobs`)."""
-    return [path for paths in run_jobs(figure_jobs(results, folder, formats, animation, samples))
-            for path in paths]
+    """Write every figure of :data:`FIGURES` (each in ``formats``), the whole jump's and the GIF to
+    ``folder``, on processes forked from this one where that is safe
+    (:func:`jumpopt.forking.run_jobs`); return the paths in that order."""
+    written = [path for paths in run_jobs(figure_jobs(results, folder, formats, animation, samples))
+               for path in paths]
+    order = {stem: k for k, stem in enumerate((*FIGURES, "whole_jump", Path(ANIMATION).stem))}
+    return sorted(written, key=lambda path: order[path.stem])
 
 
 def figure_jobs(results: Mapping[str, PlanResult], folder: str | Path,
                 formats: Sequence[str] = ("png", "pdf"), animation: bool = True,
                 samples: int = DENSE_SAMPLES) -> list[Callable[[], list[Path]]]:
-    """The writes of :func:`write_figures`, each a job returning the paths it wrote (one figure in
-    every format, the whole jump's figure when there is one, the GIF), for
+    """The writes of :func:`write_figures`, each a job returning the paths it wrote (the GIF, one
+    figure in every format, the whole jump's figure when there is one), for
     :func:`jumpopt.forking.run_jobs`: independent of one another, each file written atomically.
-    The plans' dense motions are computed here, once, for all of them."""
+    The GIF, the longest by far (6 s of a comparison's 13 s of these figures), comes first, so
+    that it is not the one left running alone at the end. The plans' dense motions are computed
+    here, once, for all of them."""
     folder = Path(folder)
     plans = plotted_plans(results, samples)
     makers = {
@@ -565,8 +570,7 @@ def figure_jobs(results: Mapping[str, PlanResult], folder: str | Path,
             return []
         return [save_figure(figure, folder / f"{stem}.{suffix}") for suffix in formats]
 
-    jobs: list[Callable[[], list[Path]]] = [functools.partial(figure_files, stem)
-                                            for stem in (*FIGURES, "whole_jump")]
+    jobs: list[Callable[[], list[Path]]] = []
     if animation:
         jobs.append(lambda: [write_animation(plans, folder / ANIMATION)])
-    return jobs
+    return jobs + [functools.partial(figure_files, stem) for stem in (*FIGURES, "whole_jump")]
