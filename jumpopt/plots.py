@@ -16,6 +16,7 @@ Axes: time in ms; positions in mm, horizontal y (from the toe) against height x,
 from __future__ import annotations
 
 import functools
+import io
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -443,18 +444,39 @@ def _jump_frames(plan: PlottedPlan, frame_step: float) -> list[tuple[np.ndarray,
 def write_animation(plans: Sequence[PlottedPlan], target: str | Path, frame_step: float = 0.008,
                     fps: int = 20, dpi: int = 100) -> Path:
     """An animated GIF of the whole jump, one panel per plan (push-off, then the paper's flight
-    estimate with the ankle correction), written atomically with matplotlib's Pillow writer.
+    estimate with the ankle correction), written atomically as matplotlib's Pillow writer writes
+    one (the same bytes: :func:`animation_frames`, then Pillow's GIF writer with the writer's
+    settings).
 
     Each frame advances the plan by ``frame_step`` [s] and the GIF shows ``fps`` frames a second,
     so it plays 1/(frame_step·fps) times slower than the jump (6.25× by default); the figure says so.
     """
-    from matplotlib.animation import PillowWriter
+    frames = animation_frames(plans, frame_step, fps, dpi)
+    target = Path(target)
+    with atomic_path(target, suffix=".gif") as temporary:
+        frames[0].save(temporary, format="GIF", save_all=True, append_images=frames[1:],
+                       duration=int(1000 / fps), loop=0)
+    return target
+
+
+def animation_frames(plans: Sequence[PlottedPlan], frame_step: float = 0.008, fps: int = 20,
+                     dpi: int = 100, blit: bool = True) -> list:
+    """The GIF's frames (Pillow images, RGB where opaque, as matplotlib's Pillow writer keeps them).
+
+    The figure is drawn once without what moves; each frame then restores that background and
+    draws only the artists from the stick figure on, in the order a full draw takes them (the
+    scale bar and its label, drawn after the stick figure, among them), so a frame has the pixels
+    of a full redraw (``blit=False``: every frame drawn whole, as the Pillow writer does; tested
+    equal) at a third of the cost.
+    """
+    from PIL import Image
 
     frames = [_jump_frames(plan, frame_step) for plan in plans]
     figure = new_figure(3.2 * len(plans) + 0.4, 4.2, layout=None)   # a fixed layout: fast frames
+    figure.set_dpi(dpi)
     axes = figure.subplots(1, len(plans), squeeze=False)[0]
     figure.subplots_adjust(left=0.08, right=0.98, bottom=0.12, top=0.92, wspace=0.3)
-    artists = []
+    artists, moving = [], []
     for ax, plan, plan_frames in zip(axes, plans, frames, strict=True):
         points = np.concatenate([f[0] for f in plan_frames], axis=1)
         low, high = points[1].min() - 0.03, points[1].max() + 0.03
@@ -470,27 +492,46 @@ def write_animation(plans: Sequence[PlottedPlan], target: str | Path, frame_step
         ax.set_title(plan.label, fontsize=12)
         ax.set_axis_off()                                # no ticks to redraw in every frame
         top = ax.get_ylim()[1]
-        ax.plot([1e3 * high - 60.0, 1e3 * high - 10.0], [top - 40.0] * 2, color="k", linewidth=2.0)
-        ax.text(1e3 * high - 35.0, top - 35.0, "50 mm", ha="center", fontsize=10)
+        (bar,) = ax.plot([1e3 * high - 60.0, 1e3 * high - 10.0], [top - 40.0] * 2, color="k",
+                         linewidth=2.0)
+        label = ax.text(1e3 * high - 35.0, top - 35.0, "50 mm", ha="center", fontsize=10)
         artists.append((links, sole, com, clock))
+        # what a full draw of the axes takes from the stick figure on: by z-order, then as added
+        moving.append((ax, sorted([links, sole, com, bar, clock, label],
+                                  key=lambda artist: artist.get_zorder())))
     slowdown = 1.0 / (frame_step * fps)
     figure.text(0.5, 0.02, f"slow motion: {slowdown:.3g}× slower than the jump "
                 f"({1e3 * frame_step:g} ms of the plan per frame, {fps} frames/s)", ha="center",
                 fontsize=10)
-    total = max(len(f) for f in frames)
-    target = Path(target)
-    with atomic_path(target, suffix=".gif") as temporary:
-        writer = PillowWriter(fps=fps)
-        with writer.saving(figure, str(temporary), dpi):
-            for k in range(total):
-                for (links, sole, com, clock), plan_frames in zip(artists, frames, strict=True):
-                    points, centre, time = plan_frames[min(k, len(plan_frames) - 1)]
-                    links.set_data(1e3 * points[1, :6], 1e3 * points[0, :6])
-                    sole.set_data(1e3 * points[1, [6, 0]], 1e3 * points[0, [6, 0]])
-                    com.set_data([1e3 * centre[1]], [1e3 * centre[0]])
-                    clock.set_text(f"t = {1e3 * time:5.1f} ms")
-                writer.grab_frame()
-    return target
+    canvas = figure.canvas
+    if blit:
+        for _, items in moving:
+            for artist in items:
+                artist.set_animated(True)
+        canvas.draw()
+        background = canvas.copy_from_bbox(figure.bbox)
+    size = canvas.get_width_height()
+    images = []
+    for k in range(max(len(f) for f in frames)):
+        for (links, sole, com, clock), plan_frames in zip(artists, frames, strict=True):
+            points, centre, time = plan_frames[min(k, len(plan_frames) - 1)]
+            links.set_data(1e3 * points[1, :6], 1e3 * points[0, :6])
+            sole.set_data(1e3 * points[1, [6, 0]], 1e3 * points[0, [6, 0]])
+            com.set_data([1e3 * centre[1]], [1e3 * centre[0]])
+            clock.set_text(f"t = {1e3 * time:5.1f} ms")
+        if blit:
+            canvas.restore_region(background)
+            for ax, items in moving:
+                for artist in items:
+                    ax.draw_artist(artist)
+            pixels = bytes(canvas.buffer_rgba())
+        else:
+            buffer = io.BytesIO()
+            figure.savefig(buffer, format="rgba", dpi=dpi)
+            pixels = buffer.getvalue()
+        image = Image.frombuffer("RGBA", size, pixels, "raw", "RGBA", 0, 1)
+        images.append(image if image.getextrema()[3][0] < 255 else image.convert("RGB"))
+    return images
 
 
 def whole_jump_figure(plans: Sequence[PlottedPlan]) -> Figure | None:

@@ -75,6 +75,18 @@ def test_the_animation_is_a_gif_of_the_whole_jump(tmp_path, plans):
     assert [p.name for p in tmp_path.iterdir()] == ["jump.gif"]
 
 
+def test_the_animation_blits_the_pixels_of_a_full_redraw(plans):
+    """Each GIF frame restores the still background and draws what moves on it: the pixels of
+    the frame drawn whole, as matplotlib's Pillow writer draws it."""
+    quick = plots.animation_frames(plans, frame_step=0.04, dpi=60)
+    whole = plots.animation_frames(plans, frame_step=0.04, dpi=60, blit=False)
+    assert len(quick) == len(whole) >= 5
+    for fast, slow in zip(quick, whole, strict=True):
+        assert fast.mode == slow.mode and fast.size == slow.size
+        assert fast.tobytes() == slow.tobytes()
+    assert len({frame.tobytes() for frame in quick}) == len(quick)      # the leg moves
+
+
 def test_a_failing_drawing_leaves_no_image(tmp_path, plans):
     """A figure that fails while being drawn leaves the old file as it was and no temporary file."""
     from matplotlib.artist import Artist
