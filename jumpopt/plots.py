@@ -5,8 +5,8 @@ returns a :class:`matplotlib.figure.Figure`; nothing is shown and nothing global
 made with the Agg canvas, not pyplot). :func:`write_figures` writes them all, as PNG and PDF, and
 :func:`write_animation` an animated GIF (matplotlib's Pillow writer); each file is written to a
 temporary name and renamed, so an image is never half written. In a command's own process the
-figures are drawn on processes forked from it, each a few (:func:`jumpopt.forking.run_jobs`; the
-same files). matplotlib is imported only here, and only when a figure is made.
+figures are drawn on processes forked from it, a few figures each (:func:`jumpopt.forking.run_jobs`;
+the same files). matplotlib is imported only here, and only when a figure is made.
 
 The curves are the plans' motion on the dense grid the metrics are judged on
 (:func:`jumpopt.judge.dense_motion`); plans sampled in the paper's mode are drawn at their samples.

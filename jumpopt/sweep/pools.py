@@ -51,8 +51,8 @@ class WorkerPool:
 @contextlib.contextmanager
 def process_pool(workers: int) -> Iterator[WorkerPool]:
     """``workers`` spawned processes (they import jumpopt from this process's ``sys.path``),
-    each single-threaded (:func:`~jumpopt.forking.single_threaded_children`); the workers started ahead by
-    :func:`workers_started_ahead` when they are as many."""
+    each single-threaded (:func:`~jumpopt.forking.single_threaded_children`); or the workers
+    :func:`workers_started_ahead` started (spawned or forked) when they are as many."""
     ahead = _take_ahead(workers)
     with single_threaded_children(), ahead or _spawned_pool(workers) as pool:
         yield WorkerPool(submit=pool.submit, capacity=workers, watch=_unsticker(pool))
