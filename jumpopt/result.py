@@ -108,15 +108,16 @@ class PlanResult:
             "problem": self.problem.to_data(),
         }
 
-    def flat_row(self) -> dict[str, Any]:
+    def flat_row(self, summary: dict[str, Any] | None = None) -> dict[str, Any]:
         """Every scalar of the summary (metrics, landing, solver stats) as one flat mapping.
 
         Nested names are joined with ``.`` (``peak_torque.ankle``, ``landing.ankle_y``,
         ``solver.iterations``); the problem itself is left out. One row of a comparison or sweep table.
+        ``summary``: this result's :meth:`summary` when the caller has it (not computed again).
         """
-        summary = self._summary_fields()
-        summary.pop("problem")
-        summary.pop("details")
+        summary = dict(self._summary_fields() if summary is None else summary)
+        for name in ("problem", "details", "trajectory"):
+            summary.pop(name, None)
         row: dict[str, Any] = {}
 
         def add(prefix: str, value: Any) -> None:

@@ -99,6 +99,15 @@ def test_flat_row_has_every_scalar(result):
     assert all(not isinstance(v, dict | list) for v in row.values())
 
 
+def test_flat_row_from_the_summary_a_writer_has_is_the_flat_row(result):
+    """A sweep's worker builds the row from the summary it wrote: the same row, and the summary
+    stays as it was written."""
+    summary = result.summary()
+    written = dict(summary)
+    assert result.flat_row(summary) == result.flat_row()
+    assert summary == written and "trajectory.sha256" not in result.flat_row(summary)
+
+
 def test_standard_variants_apply_to_a_problem(result):
     from jumpopt.variants import STANDARD_VARIANTS
 

@@ -163,9 +163,10 @@ def solve_point(task: dict[str, Any]) -> dict[str, Any]:
     limits = limit_usage(result)
     outcome, reason = classify(result)
     trajectory_csv = result.trajectory.to_csv()
-    files = {TRAJECTORY_FILE: trajectory_csv, SUMMARY_FILE: json_text(result.summary(trajectory_csv)),
+    summary = result.summary(trajectory_csv)
+    files = {TRAJECTORY_FILE: trajectory_csv, SUMMARY_FILE: json_text(summary),
              SOLUTION_FILE: json_text(result.solution) if result.solution is not None else None}
-    row = result.flat_row()
+    row = result.flat_row(summary)
     if task.get("simulate") and result.success:
         from ..sim import simulate_result  # the optional ``sim`` extra, on the worker
 
