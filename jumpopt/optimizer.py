@@ -108,6 +108,7 @@ class SolveOutcome:
     success: bool
     stats: dict[str, Any]
     evaluation: str                   # graph, expanded or compiled: see :mod:`jumpopt.solvercache`
+    violations: np.ndarray            # each constraint's violation at x (Transcription.violations)
 
 
 @dataclass(frozen=True)
@@ -303,19 +304,22 @@ class CollocationPlanner:
         if not isinstance(status, str):            # FATROP reports an integer flag
             status = f"{problem.collocation.solver} return flag {status}"
         x = np.asarray(raw["x"]).ravel()
-        violation = _max_violation(nlp, x, params, lbx, ubx)[0]
+        violations = nlp.violations(x, params)
+        violation = _max_violation(nlp, x, lbx, ubx, violations)[0]
         converged = stats.get("unified_return_status") == "SOLVER_RET_SUCCESS" \
             or status in _CONVERGED
         success = bool(stats.get("success", False)) and converged and violation <= 1e-5
         return SolveOutcome(x=x, lam_g=np.asarray(raw["lam_g"]).ravel(),
                             lam_x=np.asarray(raw["lam_x"]).ravel(), status=status,
-                            success=success, stats=stats, evaluation=evaluation)
+                            success=success, stats=stats, evaluation=evaluation,
+                            violations=violations)
 
     def _diagnose(self, problem: JumpProblem, attempt: Attempt) -> str:
         """Name the largest violated constraint group and, by relaxing one limit family at a
         time, the limit that makes the problem infeasible."""
         nlp, outcome = attempt.transcription, attempt.outcome
-        value, where = _max_violation(nlp, outcome.x, attempt.params, attempt.lbx, attempt.ubx)
+        value, where = _max_violation(nlp, outcome.x, attempt.lbx, attempt.ubx,
+                                      outcome.violations)
         lines = [f"the optimizer did not converge ({outcome.status}); the largest violation at "
                  f"the last iterate is {where} ({value:.3g})"]
         for family in _LIMIT_FAMILIES:
@@ -497,10 +501,10 @@ def _needed(nlp: Transcription, problem: JumpProblem, family: str, x: np.ndarray
     return ", ".join(over) or f"{family} (close to every joint's limit)"
 
 
-def _max_violation(nlp: Transcription, x: np.ndarray, params: np.ndarray, lbx: np.ndarray,
-                   ubx: np.ndarray) -> tuple[float, str]:
-    """The largest constraint or bound violation of ``x`` and where it is, in words."""
-    violation = nlp.violations(x, params)
+def _max_violation(nlp: Transcription, x: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
+                   violation: np.ndarray) -> tuple[float, str]:
+    """The largest constraint or bound violation of ``x`` and where it is, in words;
+    ``violation`` is :meth:`Transcription.violations` of ``x``."""
     bound = np.maximum(np.maximum(lbx - x, x - ubx), 0.0)
     if violation.size and violation.max() >= bound.max(initial=0.0):
         index = int(np.argmax(violation))
@@ -589,7 +593,7 @@ def build_result(problem: JumpProblem, model: LegModel, attempt: Attempt, messag
     weights = problem.collocation.objective_weights
     objective_terms = {name: float(weights[name] * value)
                        for name, value in zip(nlp.structure.terms, terms, strict=True)}
-    violation = float(nlp.violations(outcome.x, attempt.params).max(initial=0.0))
+    violation = float(outcome.violations.max(initial=0.0))
     settings = problem.collocation
     success = outcome.success and refined_ok
     return PlanResult(
