@@ -5,7 +5,7 @@ Modules, imported one way (no cycle):
 * :mod:`~jumpopt.sweep.spec`: sweep files, their validation and expansion into points
   (:class:`Sweep`); imports nothing else of this package;
 * :mod:`~jumpopt.sweep.store`: the resumable output folder, point records, ``sweep.csv``;
-* :mod:`~jumpopt.sweep.pools`: where tasks run (spawned processes, Dask, this process);
+* :mod:`~jumpopt.sweep.pools`: where tasks run (worker processes, Dask, this process);
 * :mod:`~jumpopt.sweep.runner`: continuation and the run loop;
 * :mod:`~jumpopt.sweep.report`: figures and ``report.md``;
 * :mod:`~jumpopt.sweep.run`: :func:`run_sweep`, the orchestration of the above.
