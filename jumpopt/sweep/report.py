@@ -191,12 +191,6 @@ _DRAW: dict[str, Callable[[SweepResult], Any]] = {
     "feasibility": figure_feasibility}
 
 
-def sweep_figures(result: SweepResult) -> dict[str, Any]:
-    """The figures of :data:`FIGURES` that apply to this sweep, by name."""
-    drawn = {name: _DRAW[name](result) for name in FIGURES}
-    return {name: figure for name, figure in drawn.items() if figure is not None}
-
-
 def figure_png(result: SweepResult, name: str) -> bytes | None:
     """The figure ``name`` (one of :data:`FIGURES`) of ``result`` as the PNG file
     :func:`write_figures` writes, or None where it does not apply to this sweep. It runs in any
