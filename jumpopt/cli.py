@@ -38,6 +38,13 @@ EXIT_CODES_HELP = """exit codes:
 
 
 def _solve(args: argparse.Namespace) -> int:
+    from .forking import owned_process
+
+    with owned_process():       # before numpy: a whole jump forks its push-off's solve
+        return _solve_problem(args)
+
+
+def _solve_problem(args: argparse.Namespace) -> int:
     from .judge import with_verdict
     from .planners import make_planner
     from .problem import load_problem, with_overrides

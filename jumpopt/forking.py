@@ -1,5 +1,6 @@
-"""Worker processes forked from this one: when it is safe, how threads are kept out, and a runner
-of independent jobs (a command's figures) on forked copies of this process.
+"""Worker processes forked from this one: when it is safe, how threads are kept out, a runner
+of independent jobs (a command's figures) on forked copies of this process, and a value computed
+ahead in one (:func:`computed_ahead`: a whole jump's push-off, while its NLP is built).
 
 A forked process starts as a copy of this one, with everything imported and every object the
 jobs use, so nothing but their results is sent between processes. It is safe only where this
@@ -14,10 +15,14 @@ import concurrent.futures
 import contextlib
 import multiprocessing
 import os
+import pickle
+import signal
 import sys
 import threading
 from collections.abc import Callable, Iterator, Sequence
-from typing import Any
+from typing import Any, Generic, TypeVar
+
+T = TypeVar("T")
 
 #: Thread-count variables set to 1 for processes started from here (see
 #: :func:`single_threaded_children`).
@@ -135,3 +140,105 @@ def run_jobs(jobs: Sequence[Callable[[], Any]], workers: int | None = None) -> l
 def _run_job(index: int) -> Any:
     """In a forked worker: job ``index`` of the :func:`run_jobs` call that forked it."""
     return _jobs[index]()
+
+
+def may_fork_ahead() -> bool:
+    """Whether :func:`computed_ahead` forks now: in a command's own process (not a worker forked
+    from one), with two or more cores, where :func:`fork_is_safe`."""
+    return _owned and not forked_worker() and (os.cpu_count() or 1) >= 2 and fork_is_safe()
+
+
+class Ahead(Generic[T]):
+    """A value being computed in a forked copy of this process (:func:`computed_ahead`), or to be
+    computed here when first asked (``pid`` None)."""
+
+    def __init__(self, function: Callable[[], T], pid: int | None = None,
+                 pipe: int | None = None):
+        self._function, self._pid, self._pipe = function, pid, pipe
+        self._owner = os.getpid()                 # a later fork's copies leave the child alone
+        self._done: tuple[T] | None = None
+
+    @property
+    def forked(self) -> bool:
+        """Whether the value is computed in a forked copy (else here, on :meth:`result`)."""
+        return self._pid is not None
+
+    def result(self) -> T:
+        """The value: the copy's (waited for), or ``function()`` computed here where there is no
+        copy or the copy failed (raised, died, or its value did not pickle: an exception is
+        then raised here, as without a copy)."""
+        if self._done is None:
+            value = self._collect()
+            self._done = (self._function(),) if value is None else value
+        return self._done[0]
+
+    def _collect(self) -> tuple[T] | None:
+        """The copy's value (in a 1-tuple), or None without a copy or where it failed."""
+        if self._pid is None or self._pipe is None:
+            return None
+        chunks = []
+        with os.fdopen(self._pipe, "rb") as pipe:
+            self._pipe = None
+            while chunk := pipe.read(1 << 20):
+                chunks.append(chunk)
+        _, status = os.waitpid(self._pid, 0)
+        self._pid = None
+        if not os.WIFEXITED(status) or os.WEXITSTATUS(status) != 0 or not chunks:
+            return None
+        try:
+            return (pickle.loads(b"".join(chunks)),)
+        except Exception:                   # noqa: BLE001 - a damaged value: compute it here
+            return None
+
+    def __del__(self) -> None:
+        """A copy whose value was never asked for is stopped and reaped."""
+        if os.getpid() != self._owner:
+            return
+        if self._pipe is not None:
+            os.close(self._pipe)
+            self._pipe = None
+        if self._pid is not None:
+            try:
+                os.kill(self._pid, signal.SIGKILL)
+                os.waitpid(self._pid, 0)
+            except OSError:
+                pass
+            self._pid = None
+
+
+def computed_ahead(function: Callable[[], T]) -> Ahead[T]:
+    """Start computing ``function()`` in a copy of this process forked for it, where
+    :func:`may_fork_ahead`, while this process goes on; ``.result()`` then waits for the value.
+    Elsewhere nothing starts and ``.result()`` computes the value here.
+
+    The value is the same either way: the copy starts from this process as it is now, so
+    ``function`` must read only what exists now, and it must not leave a change this process
+    needs (it changes the copy only; return what must come back). Its value must pickle. Output
+    it prints appears while this process goes on."""
+    if not may_fork_ahead():
+        return Ahead(function)
+    for stream in (sys.stdout, sys.stderr):       # a buffered line would be printed twice
+        with contextlib.suppress(Exception):
+            stream.flush()
+    read_end, write_end = os.pipe()
+    parent = os.getpid()
+    pid = os.fork()
+    if pid == 0:                                  # the copy: compute, send, leave at once
+        global _forked_from
+        status = 1
+        try:
+            os.close(read_end)
+            _forked_from = parent
+            payload = pickle.dumps(function(), protocol=pickle.HIGHEST_PROTOCOL)
+            with os.fdopen(write_end, "wb") as pipe:
+                pipe.write(payload)
+            status = 0
+        except BaseException:                     # noqa: BLE001 - the parent computes it itself
+            pass
+        finally:
+            for stream in (sys.stdout, sys.stderr):
+                with contextlib.suppress(Exception):
+                    stream.flush()
+            os._exit(status)
+    os.close(write_end)
+    return Ahead(function, pid, read_end)

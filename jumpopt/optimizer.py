@@ -14,6 +14,7 @@ where a check fails, until every check holds or the cap is reached. Its result i
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass
@@ -25,6 +26,7 @@ import numpy as np
 from . import solvercache
 from .errors import ProblemError
 from .flight import paper_landing_estimate
+from .forking import Ahead, computed_ahead
 from .heuristic import HeuristicPlan, backward_differences
 from .metrics import PAPER_MARGIN_FRACTION, evaluate_samples, summarize, threshold_crossings
 from .ocp.guess import StageMotion, heuristic_pushoff, whole_jump
@@ -260,6 +262,7 @@ class CollocationPlanner:
         return initial, (motions or None)
 
     def _attempt(self, problem, meshes, start, crouch, plan, source) -> Attempt:
+        pushoff = self._pushoff_ahead(problem, source)
         nlp = self.nlp(problem, meshes)
         params = parameter_vector(nlp, problem)
         lbx, ubx = variable_bounds(nlp, problem, start, crouch)
@@ -268,27 +271,53 @@ class CollocationPlanner:
             guess = np.asarray(source["x"])
             duals = (np.asarray(source["lam_g"]), np.asarray(source["lam_x"]))
         else:
-            guess = self._guess(problem, nlp, plan, crouch, source)
+            if pushoff is not None and pushoff.forked:
+                self._solver(problem, nlp, warm=False)     # built while the push-off solves
+            guess = self._guess(problem, nlp, plan, crouch, source, pushoff)
         outcome = self._run(problem, nlp, guess, duals, params, lbx, ubx)
         return Attempt(nlp, params, lbx, ubx, guess, outcome, warm=duals is not None)
 
     def _guess(self, problem, nlp: Transcription, plan: HeuristicPlan, crouch,
-               motions: dict[str, StageMotion] | None) -> np.ndarray:
+               motions: dict[str, StageMotion] | None,
+               pushoff: Ahead[tuple[dict | None, dict]] | None = None) -> np.ndarray:
+        """The initial decision vector: ``motions`` where given, the rest from the push-off guess
+        (``pushoff``: a whole jump's push-off started by :meth:`_pushoff_ahead`)."""
         motions = dict(motions or {})
         if "pushoff" not in motions:
-            motions["pushoff"] = self._pushoff_guess(problem, plan)
+            motions["pushoff"] = self._pushoff_guess(problem, plan, pushoff)
         if any(name not in motions for name in problem.phases):
             motions = {**whole_jump(plan.model, plan.phi, tuple(problem.phases),
                                     motions["pushoff"], crouch), **motions}
         return pack_guess(nlp, motions, problem.tilt)
 
-    def _pushoff_guess(self, problem: JumpProblem, plan: HeuristicPlan) -> StageMotion:
-        """The heuristic's push-off; for a whole jump, the optimized push-off when it solves."""
+    def _pushoff_ahead(self, problem: JumpProblem,
+                       source) -> Ahead[tuple[dict | None, dict]] | None:
+        """A whole jump's optimized push-off (the guess of its push-off stage), started now: in a
+        forked copy of this session where :func:`~jumpopt.forking.computed_ahead` may fork (a
+        command's own process), so that it solves while the whole jump's NLP and solver are
+        built; None where no guess is given or needed (one stage, or ``source`` holds one)."""
+        if len(problem.phases) == 1 or (isinstance(source, dict)
+                                        and ("x" in source or "pushoff" in source)):
+            return None
+        return computed_ahead(functools.partial(self._solved_pushoff, problem))
+
+    def _solved_pushoff(self, problem: JumpProblem) -> tuple[dict | None, dict]:
+        """The push-off of whole-jump ``problem`` optimized alone: its stage's data (None where it
+        fails) and this session's solve counts after it (they choose the evaluation of later
+        solves, :meth:`evaluation`, and must not depend on where it was solved)."""
+        pushoff = self.solve(problem.model_copy(update={"phases": ("pushoff",)}))
+        data = pushoff.details["stages"]["pushoff"] if pushoff.success else None
+        return data, dict(self._solves)
+
+    def _pushoff_guess(self, problem: JumpProblem, plan: HeuristicPlan,
+                       pushoff: Ahead[tuple[dict | None, dict]] | None = None) -> StageMotion:
+        """The heuristic's push-off; for a whole jump, the optimized push-off when it solves
+        (``pushoff``'s, when started ahead)."""
         if len(problem.phases) > 1:
-            pushoff_problem = problem.model_copy(update={"phases": ("pushoff",)})
-            pushoff = self.solve(pushoff_problem)
-            if pushoff.success:
-                data = pushoff.details["stages"]["pushoff"]
+            data, solves = (self._solved_pushoff(problem) if pushoff is None
+                            else pushoff.result())
+            self._solves.update(solves)
+            if data is not None:
                 return StageMotion.of(StageInterpolant.from_data(data))
         return heuristic_pushoff(plan)
 

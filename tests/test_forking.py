@@ -61,3 +61,54 @@ def test_a_command_with_a_second_thread_runs_its_jobs_itself():
                          ".start()\nwith forking.owned_process():")
     run = run_python(code)
     assert {r[1] for r in run["results"]} == {run["pid"]}
+
+
+AHEAD = """
+import json, os
+from jumpopt import forking
+
+class Unpicklable:
+    def __reduce__(self):
+        raise TypeError("not sent")
+
+def failing():
+    raise ValueError(f"failed in {os.getpid()}")
+
+with forking.owned_process():
+    ahead = forking.computed_ahead(lambda: os.getpid())
+    forked, value = ahead.forked, ahead.result()
+    unpicklable = forking.computed_ahead(lambda: (os.getpid(), Unpicklable()))
+    here = unpicklable.result()[0]
+    try:
+        forking.computed_ahead(failing).result()
+        error = None
+    except ValueError as exc:
+        error = str(exc)
+    unused = forking.computed_ahead(lambda: os.getpid())
+    child = unused._pid
+    del unused                                   # never asked for: the copy is stopped
+    try:
+        os.kill(child, 0)
+        reaped = False
+    except ProcessLookupError:
+        reaped = True
+print(json.dumps({"pid": os.getpid(), "forked": forked, "value": value, "here": here,
+                  "error": error, "reaped": reaped}))
+"""
+
+
+@pytest.mark.skipif(not LINUX or (os.cpu_count() or 1) < 2,
+                    reason="computed ahead on a forked copy on Linux with two cores")
+def test_a_value_computed_ahead_comes_from_a_copy_or_from_here_where_the_copy_fails():
+    run = run_python(AHEAD)
+    assert run["forked"] and run["value"] != run["pid"]
+    assert run["here"] == run["pid"]                          # its value did not pickle
+    assert run["error"] == f"failed in {run['pid']}"          # raised again here
+    assert run["reaped"]
+
+
+def test_a_value_computed_ahead_in_a_library_call_is_computed_here_when_asked():
+    calls = []
+    ahead = forking.computed_ahead(lambda: calls.append(os.getpid()) or len(calls))
+    assert not ahead.forked and calls == []
+    assert ahead.result() == 1 and ahead.result() == 1 and calls == [os.getpid()]

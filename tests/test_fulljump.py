@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import json
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
+from conftest import REPO
 from jumpopt.cli import main
 from jumpopt.errors import ProblemError
 from jumpopt.heuristic import plan_heuristic
@@ -222,3 +227,45 @@ def test_the_whole_jump_guess_meets_lift_off_and_impact(planner):
     for group in ("pushoff.junction_qd", "pushoff.junction_qdd", "pushoff.junction_tau",
                   "flight.junction_qd", "flight.junction_tau"):
         assert violations[nlp.constraints.blocks[group].indices].max() < 1e-6, group
+
+
+FORKED_PUSHOFF = """
+import json
+from jumpopt import forking
+with forking.owned_process():
+    import numpy as np
+    from jumpopt import optimizer
+    from jumpopt.problem import with_overrides
+    from jumpopt.reproduce import case_problem
+    started = []
+    def recorded(function):
+        ahead = forking.computed_ahead(function)
+        started.append(ahead.forked)
+        return ahead
+    optimizer.computed_ahead = recorded
+    problem = with_overrides(case_problem(3, "exact"), {
+        "method": "collocation", "phases": ["pushoff", "flight", "landing"],
+        "collocation.knots": 16, "flight.knots": 10, "landing.knots": 12})
+    runs = []
+    for owned in (True, False):
+        forking._owned = owned
+        planner = optimizer.CollocationPlanner()
+        result = planner.solve(problem)
+        runs.append({"x": result.solution["x"], "success": result.success,
+                     "solves": sorted(planner._solves.values())})
+print(json.dumps({"started": started, "runs": runs}))
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux") or (os.cpu_count() or 1) < 2,
+                    reason="the push-off is solved ahead on a forked copy on Linux, two cores")
+def test_a_whole_jump_solved_with_its_push_off_ahead_is_the_serial_one_bit_for_bit():
+    """In a command's process the whole jump's push-off guess is solved on a forked copy while
+    the whole jump's NLP is built: the plan and the session's solve counts are those of the
+    serial solve, to the last bit."""
+    done = subprocess.run([sys.executable, "-c", FORKED_PUSHOFF], capture_output=True, text=True,
+                          timeout=300, check=True, cwd=REPO)
+    run = json.loads(done.stdout.splitlines()[-1])
+    assert run["started"] == [True, False]
+    forked, serial = run["runs"]
+    assert forked["success"] and forked == serial
