@@ -22,6 +22,7 @@ on flat ground, 0 up to 3e-9).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import json
 import math
@@ -267,8 +268,11 @@ def compare(problem: JumpProblem, variants: tuple[PlanVariant, ...] = STANDARD_V
     if simulate is not False and _simulator_available(required=bool(simulate)):
         from .sim import simulate_result
 
-        simulations = {v.name: simulate_result(r) for v, r in zip(variants, results, strict=True)
-                       if r.success}
+        played = [(v.name, r) for v, r in zip(variants, results, strict=True) if r.success]
+        reports = run_jobs([functools.partial(simulate_result, r) for _, r in played])
+        # a report simulated on a forked copy comes back with a copy of its plan: the plan itself
+        simulations = {name: dataclasses.replace(report, plan=r)
+                       for (name, r), report in zip(played, reports, strict=True)}
     campaigns = (_campaigns(variants, results, robustness, workers, robustness_executor)
                  if robustness is not None else {})
     return Comparison(problem=problem, variants=tuple(variants), results=tuple(results),

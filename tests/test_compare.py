@@ -6,13 +6,16 @@ import csv
 import io
 import json
 import math
+import os
 import re
+import subprocess
+import sys
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from conftest import PROBLEMS, make_problem
+from conftest import PROBLEMS, REPO, make_problem
 from jumpopt.cli import main
 from jumpopt.compare import HEADLINE, Comparison, compare, parse_variant, select_variants
 from jumpopt.errors import ProblemError, ResultError
@@ -252,3 +255,40 @@ def test_a_variant_may_set_a_list_field():
     variant = parse_variant("whole:method=collocation,phases=[pushoff,flight,landing],tilt=0.1")
     assert variant.overrides == {"method": "collocation", "phases": ["pushoff", "flight", "landing"],
                                  "tilt": 0.1}
+
+
+PLAYED_ON_COPIES = """
+import json
+from jumpopt import forking
+with forking.owned_process():
+    import jumpopt.compare as compare_module
+    from jumpopt.compare import compare, select_variants
+    from jumpopt.reproduce import case_problem
+    forked = []
+    def recorded(jobs, workers=None):
+        forked.append(forking.process_is_owned() and forking.fork_is_safe())
+        return forking.run_jobs(jobs, workers)
+    compare_module.run_jobs = recorded
+    runs = []
+    for owned in (True, False):
+        forking._owned = owned
+        comparison = compare(case_problem(5), select_variants(["heuristic", "heuristic_adjusted"]),
+                             samples=201, simulate=True)
+        runs.append({name: [report.to_dict(), report.plan is comparison.plans[name],
+                            report.trace.q.tolist(), report.trace.tau.tolist()]
+                     for name, report in comparison.simulations.items()})
+print(json.dumps({"forked": forked, "runs": runs}))
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux") or (os.cpu_count() or 1) < 2,
+                    reason="the playbacks run on forked copies on Linux with two cores")
+def test_a_command_plays_its_plans_back_on_forked_copies_with_the_serial_reports():
+    pytest.importorskip("mujoco")
+    done = subprocess.run([sys.executable, "-c", PLAYED_ON_COPIES], capture_output=True,
+                          text=True, timeout=300, check=True, cwd=REPO)
+    run = json.loads(done.stdout.splitlines()[-1])
+    assert run["forked"] == [True, False]
+    forked, serial = run["runs"]
+    assert set(forked) == {"heuristic", "heuristic_adjusted"} and forked == serial
+    assert all(plan_is_own for _, plan_is_own, _, _ in forked.values())
