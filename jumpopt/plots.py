@@ -444,19 +444,68 @@ def _jump_frames(plan: PlottedPlan, frame_step: float) -> list[tuple[np.ndarray,
 def write_animation(plans: Sequence[PlottedPlan], target: str | Path, frame_step: float = 0.008,
                     fps: int = 20, dpi: int = 100) -> Path:
     """An animated GIF of the whole jump, one panel per plan (push-off, then the paper's flight
-    estimate with the ankle correction), written atomically as matplotlib's Pillow writer writes
-    one (the same bytes: :func:`animation_frames`, then Pillow's GIF writer with the writer's
-    settings).
+    estimate with the ankle correction), written atomically: the frames of
+    :func:`animation_frames` on one palette (:func:`paletted`), then Pillow's GIF writer.
 
     Each frame advances the plan by ``frame_step`` [s] and the GIF shows ``fps`` frames a second,
     so it plays 1/(frame_step·fps) times slower than the jump (6.25× by default); the figure says so.
     """
-    frames = animation_frames(plans, frame_step, fps, dpi)
+    frames = paletted(animation_frames(plans, frame_step, fps, dpi))
     target = Path(target)
     with atomic_path(target, suffix=".gif") as temporary:
         frames[0].save(temporary, format="GIF", save_all=True, append_images=frames[1:],
                        duration=int(1000 / fps), loop=0)
     return target
+
+
+#: Every how many frames one joins the sample from which a GIF's palette is cut (:func:`paletted`).
+PALETTE_SAMPLE_STEP = 16
+
+
+def paletted(frames: list, colours: int = 256) -> list:
+    """RGB frames (Pillow images of one size) on one palette of ``colours`` colours: Pillow's
+    median cut of every :data:`PALETTE_SAMPLE_STEP`-th frame, stacked, and each pixel of every
+    frame given its nearest palette colour (Euclidean in RGB), exactly. Pillow's GIF writer would
+    cut a palette per frame, about 0.09 s for a frame of the comparison's jump (of 1320 × 420
+    pixels, about 1,300 colours), and its own remapping to a given palette rounds the colours
+    first (by up to 3 levels on average). Frames with transparency are returned as they are (the
+    writer converts them itself)."""
+    from PIL import Image
+
+    if not frames or any(frame.mode != "RGB" for frame in frames):
+        return frames
+    width, height = frames[0].size
+    sample = frames[::PALETTE_SAMPLE_STEP]
+    stacked = Image.new("RGB", (width, height * len(sample)))
+    for k, frame in enumerate(sample):
+        stacked.paste(frame, (0, height * k))
+    palette = stacked.quantize(colours).getpalette()
+    entries = np.array(palette, dtype=np.int64).reshape(-1, 3)
+    packed = [_packed_rgb(np.asarray(frame)) for frame in frames]
+    present = np.zeros(1 << 24, dtype=bool)
+    for codes in packed:
+        present[codes] = True
+    used = np.flatnonzero(present)
+    rgb = np.stack([used >> 16, (used >> 8) & 255, used & 255], axis=1)
+    nearest = np.empty(used.size, dtype=np.uint8)
+    for start in range(0, used.size, 4096):          # (colours × palette entries) per block
+        block = rgb[start:start + 4096]
+        distances = ((block[:, None, :] - entries[None, :, :]) ** 2).sum(axis=2)
+        nearest[start:start + 4096] = np.argmin(distances, axis=1)
+    lookup = np.zeros(1 << 24, dtype=np.uint8)
+    lookup[used] = nearest
+    out = []
+    for codes in packed:
+        image = Image.fromarray(lookup[codes], "P")
+        image.putpalette(palette)
+        out.append(image)
+    return out
+
+
+def _packed_rgb(pixels: np.ndarray) -> np.ndarray:
+    """(h, w, 3) uint8 RGB -> (h, w) uint32 codes 0xRRGGBB."""
+    return ((pixels[..., 0].astype(np.uint32) << 16) | (pixels[..., 1].astype(np.uint32) << 8)
+            | pixels[..., 2])
 
 
 def animation_frames(plans: Sequence[PlottedPlan], frame_step: float = 0.008, fps: int = 20,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from conftest import REPO, make_problem
@@ -85,6 +86,40 @@ def test_the_animation_blits_the_pixels_of_a_full_redraw(plans):
         assert fast.mode == slow.mode and fast.size == slow.size
         assert fast.tobytes() == slow.tobytes()
     assert len({frame.tobytes() for frame in quick}) == len(quick)      # the leg moves
+
+
+def test_the_gif_gives_each_pixel_its_nearest_colour_of_one_palette(tmp_path, plans):
+    """Every frame of the GIF is on one palette, and each pixel shows the palette colour nearest
+    to its drawn colour: no used palette colour lies closer; the white background stays white."""
+    from PIL import Image
+
+    drawn = plots.animation_frames(plans, frame_step=0.04, dpi=60)
+    path = plots.write_animation(plans, tmp_path / "jump.gif", frame_step=0.04, dpi=60)
+    with Image.open(path) as image:
+        shown = []
+        for k in range(image.n_frames):
+            image.seek(k)
+            shown.append(np.asarray(image.convert("RGB"), dtype=np.int64))
+    assert len(shown) == len(drawn)
+    original = [np.asarray(frame.convert("RGB"), dtype=np.int64) for frame in drawn]
+    palette = np.unique(np.concatenate([f.reshape(-1, 3) for f in shown]), axis=0)
+    assert len(palette) <= 256
+    for before, after in zip(original, shown, strict=True):
+        colours, where = np.unique(before.reshape(-1, 3), axis=0, return_index=True)
+        given = after.reshape(-1, 3)[where]
+        distance = ((colours - given) ** 2).sum(axis=1)
+        best = ((colours[:, None, :] - palette[None, :, :]) ** 2).sum(axis=2).min(axis=1)
+        assert np.array_equal(distance, best)
+        white = (before == 255).all(axis=2)
+        assert white.mean() > 0.5 and (after[white] == 255).all()
+
+
+def test_frames_with_transparency_are_left_to_the_gif_writer():
+    from PIL import Image
+
+    frames = [Image.new("RGBA", (4, 3), (255, 0, 0, 128)), Image.new("RGB", (4, 3))]
+    assert plots.paletted(frames) is frames
+    assert plots.paletted([]) == []
 
 
 def test_a_failing_drawing_leaves_no_image(tmp_path, plans):
