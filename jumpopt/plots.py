@@ -423,7 +423,13 @@ def pushoff_strip_figure(plans: Sequence[PlottedPlan], step: float = 0.02, most:
 
 
 def _jump_frames(plan: PlottedPlan, frame_step: float) -> list[tuple[np.ndarray, np.ndarray, float]]:
-    """(joints with heel (2, 7), CoM (2,), time [s]) per frame: push-off, then the corrected flight."""
+    """(joints with heel (2, 7), CoM (2,), time [s]) per frame: a plan that flies (its trajectory
+    has a flight phase) as planned, every phase; otherwise the push-off, then the paper's flight
+    estimate with the ankle correction."""
+    trajectory = plan.result.trajectory
+    if trajectory.phase is not None and "flight" in trajectory.phase \
+            and trajectory.foot is not None:
+        return _planned_frames(plan, trajectory, frame_step)
     motion, model = plan.motion, plan.model
     frames = []
     for instant in np.append(np.arange(0.0, motion.t[-1], frame_step), motion.t[-1]):
@@ -441,9 +447,25 @@ def _jump_frames(plan: PlottedPlan, frame_step: float) -> list[tuple[np.ndarray,
     return frames
 
 
+def _planned_frames(plan: PlottedPlan, trajectory: Trajectory,
+                    frame_step: float) -> list[tuple[np.ndarray, np.ndarray, float]]:
+    """The frames of :func:`_jump_frames` from a flying plan's own samples: the foot where the
+    trajectory puts it (``foot``), the sample nearest each frame's instant."""
+    floating = plan.model.floating
+    frames = []
+    for instant in np.append(np.arange(0.0, trajectory.t[-1], frame_step), trajectory.t[-1]):
+        i = int(np.argmin(np.abs(trajectory.t - instant)))
+        Q = np.concatenate([trajectory.foot[i], trajectory.q[i]])
+        heel = np.asarray(floating.sole(Q))[:, 1]
+        frames.append((np.column_stack([np.asarray(floating.joint_positions(Q)), heel]),
+                       trajectory.com[i], float(trajectory.t[i])))
+    return frames
+
+
 def write_animation(plans: Sequence[PlottedPlan], target: str | Path, frame_step: float = 0.008,
                     fps: int = 20, dpi: int = 100) -> Path:
-    """An animated GIF of the whole jump, one panel per plan (push-off, then the paper's flight
+    """An animated GIF of the whole jump, one panel per plan (a plan that flies as planned: push-off,
+    flight and landing; one that stops at take-off, its push-off and then the paper's flight
     estimate with the ankle correction), written atomically: the frames of
     :func:`animation_frames` on one palette (:func:`paletted`), then Pillow's GIF writer.
 
@@ -533,7 +555,8 @@ def animation_frames(plans: Sequence[PlottedPlan], frame_step: float = 0.008, fp
         (links,) = ax.plot([], [], color=plan.color, linewidth=2.0, marker="o", markersize=3)
         (sole,) = ax.plot([], [], color=plan.color, linewidth=2.5)
         (com,) = ax.plot([], [], "o", color="k", markersize=5)
-        clock = ax.text(0.02, 0.95, "", transform=ax.transAxes, fontsize=11)
+        clock = ax.text(0.5, -0.02, "", transform=ax.transAxes, ha="center", va="top",
+                        fontsize=11)                    # below the ground, clear of the bar
         ax.set_xlim(1e3 * low, 1e3 * high)
         ax.set_ylim(1e3 * (min(points[0].min(), low * math.tan(plan.phi)) - 0.02),
                     1e3 * (points[0].max() + 0.03))

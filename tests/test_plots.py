@@ -76,6 +76,32 @@ def test_the_animation_is_a_gif_of_the_whole_jump(tmp_path, plans):
     assert [p.name for p in tmp_path.iterdir()] == ["jump.gif"]
 
 
+def test_a_plan_that_flies_plays_its_own_flight_in_the_animation():
+    """The frames of a plan with a flight phase are its own samples, foot and joints, to its
+    touchdown on the plane (not the paper's estimate, which ignores the plane); a push-off plan
+    keeps the estimate after its take-off."""
+    from jumpopt.plane import normal
+
+    problem = make_problem(tilt="pi/18", phases=["pushoff", "flight"])
+    flying = plan_heuristic(problem)
+    (plan,) = plots.plotted_plans({"heuristic": flying}, 201)
+    trajectory = flying.trajectory
+    frames = plots._jump_frames(plan, 0.01)
+    assert len(frames) == int(np.ceil(trajectory.t[-1] / 0.01)) + 1
+    for points, com, time in frames:
+        i = int(np.argmin(np.abs(trajectory.t - time)))
+        assert time == trajectory.t[i]
+        np.testing.assert_allclose(points[:, 0], trajectory.foot[i, :2], atol=1e-12)   # the toe
+        np.testing.assert_allclose(com, trajectory.com[i], atol=1e-12)
+        heights = normal(problem.tilt) @ points[:, [0, 6]]                   # toe and heel
+        assert heights.min() > -1e-6
+    assert frames[-1][2] == trajectory.t[-1] and trajectory.phase[-1] == "flight"
+    (pushoff,) = plots.plotted_plans({"heuristic": plan_heuristic(make_problem(tilt="pi/18"))},
+                                     201)
+    estimated = plots._jump_frames(pushoff, 0.01)
+    assert estimated[-1][2] > pushoff.motion.t[-1]          # flown on by the paper's estimate
+
+
 def test_the_animation_blits_the_pixels_of_a_full_redraw(plans):
     """Each GIF frame restores the still background and draws what moves on it: the pixels of
     the frame drawn whole, as matplotlib's Pillow writer draws it."""
