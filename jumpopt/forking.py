@@ -125,7 +125,7 @@ def run_jobs(jobs: Sequence[Callable[[], Any]], workers: int | None = None) -> l
     process holds; its result (and an exception it raises, re-raised here) must pickle. Jobs that
     write files write them from the workers: each write must be whole on its own (atomic).
     """
-    count = min(len(jobs), workers or os.cpu_count() or 1)
+    count = min(len(jobs), workers or usable_cores())
     if count < 2 or not _owned or not fork_is_safe():
         return [job() for job in jobs]
     global _jobs
@@ -142,10 +142,18 @@ def _run_job(index: int) -> Any:
     return _jobs[index]()
 
 
+def usable_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the platform tells it, else the
+    machine's cores)."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0)) or 1
+    return os.cpu_count() or 1
+
+
 def may_fork_ahead() -> bool:
     """Whether :func:`computed_ahead` forks now: in a command's own process (not a worker forked
     from one), with two or more cores, where :func:`fork_is_safe`."""
-    return _owned and not forked_worker() and (os.cpu_count() or 1) >= 2 and fork_is_safe()
+    return _owned and not forked_worker() and usable_cores() >= 2 and fork_is_safe()
 
 
 class Ahead(Generic[T]):

@@ -112,3 +112,17 @@ def test_a_value_computed_ahead_in_a_library_call_is_computed_here_when_asked():
     ahead = forking.computed_ahead(lambda: calls.append(os.getpid()) or len(calls))
     assert not ahead.forked and calls == []
     assert ahead.result() == 1 and ahead.result() == 1 and calls == [os.getpid()]
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="CPU affinity is Linux's")
+def test_a_command_bound_to_one_core_computes_ahead_here():
+    code = """
+import json, os
+os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+from jumpopt import forking
+with forking.owned_process():
+    ahead = forking.computed_ahead(lambda: os.getpid())
+    print(json.dumps({"cores": forking.usable_cores(), "forked": ahead.forked,
+                      "here": ahead.result() == os.getpid()}))
+"""
+    assert run_python(code) == {"cores": 1, "forked": False, "here": True}
