@@ -64,6 +64,18 @@ def test_figures_in_pdf(tmp_path, plans):
     assert path.read_bytes().startswith(PDF)
 
 
+def test_a_figure_in_two_formats_is_laid_out_once(tmp_path, plans):
+    """The PNG is the one the figure gives alone; the PDF keeps the PNG's axes where they are."""
+    single = plots.joint_figure(plans, "q")
+    alone = plots.save_figure(single, tmp_path / "alone.png")
+    figure = plots.joint_figure(plans, "q")
+    png, pdf = plots.save_formats(figure, tmp_path / "joint_angles", ("png", "pdf"))
+    assert (png.name, pdf.name) == ("joint_angles.png", "joint_angles.pdf")
+    assert png.read_bytes() == alone.read_bytes() and pdf.read_bytes().startswith(PDF)
+    assert [ax.get_position().bounds for ax in figure.axes] == \
+        [ax.get_position().bounds for ax in single.axes]
+
+
 def test_the_animation_is_a_gif_of_the_whole_jump(tmp_path, plans):
     from PIL import Image
 
