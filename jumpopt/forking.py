@@ -247,6 +247,15 @@ def computed_ahead(function: Callable[[], T]) -> Ahead[T]:
             for stream in (sys.stdout, sys.stderr):
                 with contextlib.suppress(Exception):
                     stream.flush()
+            _flush_c_streams()                    # a solver's output printed through C stdio
             os._exit(status)
     os.close(write_end)
     return Ahead(function, pid, read_end)
+
+
+def _flush_c_streams() -> None:
+    """Flush the C library's output buffers (``os._exit`` leaves them unwritten)."""
+    with contextlib.suppress(Exception):
+        import ctypes
+
+        ctypes.CDLL(None).fflush(None)

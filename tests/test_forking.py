@@ -126,3 +126,22 @@ with forking.owned_process():
                       "here": ahead.result() == os.getpid()}))
 """
     assert run_python(code) == {"cores": 1, "forked": False, "here": True}
+
+
+@pytest.mark.skipif(not LINUX or (os.cpu_count() or 1) < 2,
+                    reason="computed ahead on a forked copy on Linux with two cores")
+def test_what_a_copy_prints_through_c_stdio_reaches_a_pipe():
+    """A solver in the copy prints through the C library, whose buffers ``os._exit`` would drop
+    when the output is a pipe or a file."""
+    code = """
+import ctypes
+from jumpopt import forking
+with forking.owned_process():
+    libc = ctypes.CDLL(None)
+    ahead = forking.computed_ahead(lambda: libc.printf(b"printed in the copy\\n") and 1)
+    print(ahead.forked, ahead.result(), flush=True)
+"""
+    buffered = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}   # C too
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60, check=True, cwd=REPO, env=buffered)
+    assert done.stdout.splitlines() == ["printed in the copy", "True 1"]
