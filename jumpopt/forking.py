@@ -225,9 +225,7 @@ def computed_ahead(function: Callable[[], T]) -> Ahead[T]:
     it prints appears while this process goes on."""
     if not may_fork_ahead():
         return Ahead(function)
-    for stream in (sys.stdout, sys.stderr):       # a buffered line would be printed twice
-        with contextlib.suppress(Exception):
-            stream.flush()
+    _flush_streams()                              # a buffered line would be printed twice
     read_end, write_end = os.pipe()
     parent = os.getpid()
     pid = os.fork()
@@ -244,13 +242,18 @@ def computed_ahead(function: Callable[[], T]) -> Ahead[T]:
         except BaseException:                     # noqa: BLE001 - the parent computes it itself
             pass
         finally:
-            for stream in (sys.stdout, sys.stderr):
-                with contextlib.suppress(Exception):
-                    stream.flush()
+            _flush_streams()
             _flush_c_streams()                    # a solver's output printed through C stdio
             os._exit(status)
     os.close(write_end)
     return Ahead(function, pid, read_end)
+
+
+def _flush_streams() -> None:
+    """Flush Python's standard output and error."""
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
 
 
 def _flush_c_streams() -> None:

@@ -446,8 +446,7 @@ def _jump_frames(plan: PlottedPlan, frame_step: float) -> list[tuple[np.ndarray,
         return _planned_frames(plan, trajectory, frame_step)
     motion, model = plan.motion, plan.model
     frames = []
-    for instant in np.append(np.arange(0.0, motion.t[-1], frame_step), motion.t[-1]):
-        i = int(np.argmin(np.abs(motion.t - instant)))
+    for i in _frame_samples(motion.t, frame_step):
         joints = np.asarray(model.joint_positions(motion.q[i], plan.phi))
         sole = joints[:, 1] - joints[:, 0]
         heel = joints[:, 0] + sole * model.foot_length / np.linalg.norm(sole)
@@ -467,13 +466,19 @@ def _planned_frames(plan: PlottedPlan, trajectory: Trajectory,
     trajectory puts it (``foot``), the sample nearest each frame's instant."""
     floating = plan.model.floating
     frames = []
-    for instant in np.append(np.arange(0.0, trajectory.t[-1], frame_step), trajectory.t[-1]):
-        i = int(np.argmin(np.abs(trajectory.t - instant)))
+    for i in _frame_samples(trajectory.t, frame_step):
         Q = np.concatenate([trajectory.foot[i], trajectory.q[i]])
         heel = np.asarray(floating.sole(Q))[:, 1]
         frames.append((np.column_stack([np.asarray(floating.joint_positions(Q)), heel]),
                        trajectory.com[i], float(trajectory.t[i])))
     return frames
+
+
+def _frame_samples(t: np.ndarray, frame_step: float) -> list[int]:
+    """The index of the sample of ``t`` [s] nearest each frame's instant: every ``frame_step``
+    from 0, and the last sample."""
+    return [int(np.argmin(np.abs(t - instant)))
+            for instant in np.append(np.arange(0.0, t[-1], frame_step), t[-1])]
 
 
 def write_animation(plans: Sequence[PlottedPlan], target: str | Path, frame_step: float = 0.008,
