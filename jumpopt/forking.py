@@ -222,7 +222,8 @@ def computed_ahead(function: Callable[[], T]) -> Ahead[T]:
     The value is the same either way: the copy starts from this process as it is now, so
     ``function`` must read only what exists now, and it must not leave a change this process
     needs (it changes the copy only; return what must come back). Its value must pickle. Output
-    it prints appears while this process goes on."""
+    it prints appears while this process goes on. The copy ends with this process: killed if
+    this one ends first (by a signal, say), stopped if its value is never asked for."""
     if not may_fork_ahead():
         return Ahead(function)
     _flush_streams()                              # a buffered line would be printed twice
@@ -234,6 +235,7 @@ def computed_ahead(function: Callable[[], T]) -> Ahead[T]:
         status = 1
         try:
             os.close(read_end)
+            _end_with(parent)
             _forked_from = parent
             payload = pickle.dumps(function(), protocol=pickle.HIGHEST_PROTOCOL)
             with os.fdopen(write_end, "wb") as pipe:
@@ -247,6 +249,21 @@ def computed_ahead(function: Callable[[], T]) -> Ahead[T]:
             os._exit(status)
     os.close(write_end)
     return Ahead(function, pid, read_end)
+
+
+#: Linux's ``prctl`` option that signals a process when its parent ends.
+_PR_SET_PDEATHSIG = 1
+
+
+def _end_with(parent: int) -> None:
+    """In a copy: be killed when ``parent`` ends (on Linux), so that a command stopped by a
+    signal leaves no copy computing for nobody; leave now if it has ended already."""
+    with contextlib.suppress(Exception):
+        import ctypes
+
+        ctypes.CDLL(None).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent:
+        os._exit(1)
 
 
 def _flush_streams() -> None:

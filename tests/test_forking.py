@@ -145,3 +145,39 @@ with forking.owned_process():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=60, check=True, cwd=REPO, env=buffered)
     assert done.stdout.splitlines() == ["printed in the copy", "True 1"]
+
+
+@pytest.mark.skipif(not LINUX or (os.cpu_count() or 1) < 2,
+                    reason="computed ahead on a forked copy on Linux with two cores")
+def test_a_copy_ends_with_the_command_that_forked_it():
+    """A command killed while its copy computes leaves no copy behind."""
+    import time
+
+    code = """
+import os, time
+from jumpopt import forking
+with forking.owned_process():
+    ahead = forking.computed_ahead(lambda: time.sleep(60))
+    print(ahead._pid, flush=True)
+    os._exit(0)                                  # as a signal would end it: no clean-up
+"""
+    with subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True,
+                          cwd=REPO) as command:          # the copy holds the pipe: no wait for EOF
+        child = int(command.stdout.readline())
+        assert command.wait(timeout=60) == 0
+    for _ in range(100):
+        if not _running(child):
+            break
+        time.sleep(0.05)
+    else:
+        os.kill(child, 9)
+        pytest.fail("the copy outlived its command")
+
+
+def _running(pid: int) -> bool:
+    """Whether process ``pid`` exists and is not a zombie (ended, waiting to be reaped)."""
+    try:
+        with open(f"/proc/{pid}/stat", encoding="ascii") as stat:
+            return stat.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
