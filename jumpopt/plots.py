@@ -312,11 +312,12 @@ def overview_figure(plans: Sequence[PlottedPlan]) -> Figure:
 # Geometry: flight, stick figures, animation
 # --------------------------------------------------------------------------------------------
 def plan_flight(plan: PlottedPlan, count: int = 9) -> FlightPath | None:
-    """The paper's flight estimate of ``plan`` sampled at ``count`` instants (None: no flight)."""
+    """The paper's flight estimate of ``plan`` sampled at ``count`` instants (None: no flight),
+    from its take-off: the last push-off sample (a plan that flies has samples after it)."""
     landing = plan.result.landing
     if landing is None:
         return None
-    motion = plan.result.trajectory
+    motion = plan.result.trajectory.select("pushoff")
     t = np.linspace(0.0, landing.flight_time, count)
     return flight_path(plan.model, plan.phi, motion.q[-1], motion.com_velocity[-1], landing, t)
 

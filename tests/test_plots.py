@@ -114,6 +114,18 @@ def test_a_plan_that_flies_plays_its_own_flight_in_the_animation():
     assert estimated[-1][2] > pushoff.motion.t[-1]          # flown on by the paper's estimate
 
 
+def test_the_flight_estimate_of_a_plan_that_flies_starts_at_its_take_off():
+    """The paper's flight estimate (Fig. 7) starts from the last push-off sample, not from the
+    last sample of the plan's own flight."""
+    flying = plan_heuristic(make_problem(tilt="pi/18", phases=["pushoff", "flight"]))
+    (plan,) = plots.plotted_plans({"heuristic": flying}, 201)
+    path = plots.plan_flight(plan)
+    takeoff = flying.trajectory.select("pushoff")
+    np.testing.assert_allclose(path.com[0], takeoff.com[-1], atol=1e-12)
+    assert flying.trajectory.com[-1][0] < takeoff.com[-1][0] - 1e-3      # the touchdown: lower
+    np.testing.assert_allclose(path.held[0][:, 0], [0.0, 0.0], atol=1e-12)   # the toe on S0
+
+
 def test_the_animation_blits_the_pixels_of_a_full_redraw(plans):
     """Each GIF frame restores the still background and draws what moves on it: the pixels of
     the frame drawn whole, as matplotlib's Pillow writer draws it."""
