@@ -3,7 +3,7 @@
 Every ``*_figure`` function takes a list of :class:`PlottedPlan` (from :func:`plotted_plans`) and
 returns a :class:`matplotlib.figure.Figure`; nothing is shown and nothing global is set (figures are
 made with the Agg canvas, not pyplot). :func:`write_figures` writes them all, as PNG and PDF, and
-:func:`write_animation` an animated GIF (matplotlib's Pillow writer); each file is written to a
+:func:`write_animation` an animated GIF (Pillow's writer, one palette); each file is written to a
 temporary name and renamed, so an image is never half written. In a command's own process the
 figures are drawn on processes forked from it, a few figures each (:func:`jumpopt.forking.run_jobs`;
 the same files). matplotlib is imported only here, and only when a figure is made.
@@ -552,7 +552,8 @@ def _packed_rgb(pixels: np.ndarray) -> np.ndarray:
 
 def animation_frames(plans: Sequence[PlottedPlan], frame_step: float = 0.008, fps: int = 20,
                      dpi: int = 100, blit: bool = True) -> list:
-    """The GIF's frames (Pillow images, RGB where opaque, as matplotlib's Pillow writer keeps them).
+    """The GIF's frames (Pillow images, RGB where opaque, as matplotlib's Pillow writer keeps them;
+    :func:`write_animation` puts them on one palette).
 
     The figure is drawn once without what moves; each frame then restores that background and
     draws only the artists from the stick figure on, in the order a full draw takes them (the
