@@ -77,6 +77,8 @@ def failing():
 with forking.owned_process():
     ahead = forking.computed_ahead(lambda: os.getpid())
     forked, value = ahead.forked, ahead.result()
+    big = forking.computed_ahead(lambda: bytes(range(256)) * 40_000)     # 10 MB, many pipe-fulls
+    big_sent = big.forked and big.result() == bytes(range(256)) * 40_000
     unpicklable = forking.computed_ahead(lambda: (os.getpid(), Unpicklable()))
     here = unpicklable.result()[0]
     try:
@@ -93,7 +95,7 @@ with forking.owned_process():
     except ProcessLookupError:
         reaped = True
 print(json.dumps({"pid": os.getpid(), "forked": forked, "value": value, "here": here,
-                  "error": error, "reaped": reaped}))
+                  "error": error, "reaped": reaped, "big": big_sent}))
 """
 
 
@@ -104,7 +106,7 @@ def test_a_value_computed_ahead_comes_from_a_copy_or_from_here_where_the_copy_fa
     assert run["forked"] and run["value"] != run["pid"]
     assert run["here"] == run["pid"]                          # its value did not pickle
     assert run["error"] == f"failed in {run['pid']}"          # raised again here
-    assert run["reaped"]
+    assert run["reaped"] and run["big"]
 
 
 def test_a_value_computed_ahead_in_a_library_call_is_computed_here_when_asked():
