@@ -555,11 +555,11 @@ def animation_frames(plans: Sequence[PlottedPlan], frame_step: float = 0.008, fp
     """The GIF's frames (Pillow images, RGB where opaque, as matplotlib's Pillow writer keeps them;
     :func:`write_animation` puts them on one palette).
 
-    The figure is drawn once without what moves; each frame then restores that background and
-    draws only the artists from the stick figure on, in the order a full draw takes them (the
-    scale bar and its label, drawn after the stick figure, among them), so a frame has the pixels
-    of a full redraw (``blit=False``: every frame drawn whole, as the Pillow writer does; tested
-    equal) at a third of the cost.
+    The figure is drawn once without what moves (the scale bar and its label lie under the leg,
+    with the ground); each frame then restores that background and draws only the stick figure
+    and the clock, in the order a full draw takes them, so a frame has the pixels of a full
+    redraw (``blit=False``: every frame drawn whole, as the Pillow writer does; tested equal) at
+    about a quarter of the cost.
     """
     from PIL import Image
 
@@ -588,9 +588,11 @@ def animation_frames(plans: Sequence[PlottedPlan], frame_step: float = 0.008, fp
         (bar,) = ax.plot([1e3 * high - 60.0, 1e3 * high - 10.0], [top - 40.0] * 2, color="k",
                          linewidth=2.0)
         label = ax.text(1e3 * high - 35.0, top - 35.0, "50 mm", ha="center", fontsize=10)
+        for still in (bar, label):               # under the leg: drawn once, with the background
+            still.set_zorder(1.5)
         artists.append((links, sole, com, clock))
         # what a full draw of the axes takes from the stick figure on: by z-order, then as added
-        moving.append((ax, sorted([links, sole, com, bar, clock, label],
+        moving.append((ax, sorted([links, sole, com, clock],
                                   key=lambda artist: artist.get_zorder())))
     slowdown = 1.0 / (frame_step * fps)
     figure.text(0.5, 0.02, f"slow motion: {slowdown:.3g}× slower than the jump "
