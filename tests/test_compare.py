@@ -6,7 +6,6 @@ import csv
 import io
 import json
 import math
-import os
 import re
 import subprocess
 import sys
@@ -16,6 +15,7 @@ import numpy as np
 import pytest
 
 from conftest import PROBLEMS, REPO, make_problem
+from jumpopt import forking
 from jumpopt.cli import main
 from jumpopt.compare import HEADLINE, Comparison, compare, parse_variant, select_variants
 from jumpopt.errors import ProblemError, ResultError
@@ -281,7 +281,7 @@ print(json.dumps({"forked": forked, "runs": runs}))
 """
 
 
-@pytest.mark.skipif(not sys.platform.startswith("linux") or (os.cpu_count() or 1) < 2,
+@pytest.mark.skipif(not sys.platform.startswith("linux") or forking.usable_cores() < 2,
                     reason="the playbacks run on forked copies on Linux with two cores")
 def test_a_command_plays_its_plans_back_on_forked_copies_with_the_serial_reports():
     pytest.importorskip("mujoco")

@@ -43,14 +43,15 @@ print(json.dumps({"pid": os.getpid(), "results": results, "error": error}))
 """
 
 
-@pytest.mark.skipif(not LINUX, reason="jobs are forked on Linux")
+@pytest.mark.skipif(not LINUX or forking.usable_cores() < 2,
+                    reason="jobs are forked on Linux, two or more cores")
 def test_jobs_of_a_command_run_on_forked_workers_in_order_and_raise_here():
     run = run_python(OWNED)
     results = run["results"]
     assert [r[0] for r in results] == list(range(5))
     assert all(r[2] == sum(range(100_000)) for r in results)
     workers = {r[1] for r in results}
-    assert run["pid"] not in workers and 1 <= len(workers) <= (os.cpu_count() or 1)
+    assert run["pid"] not in workers and 1 <= len(workers) <= forking.usable_cores()
     assert run["error"] == "invalid literal for int() with base 10: 'not a number'"
 
 
@@ -99,7 +100,7 @@ print(json.dumps({"pid": os.getpid(), "forked": forked, "value": value, "here": 
 """
 
 
-@pytest.mark.skipif(not LINUX or (os.cpu_count() or 1) < 2,
+@pytest.mark.skipif(not LINUX or forking.usable_cores() < 2,
                     reason="computed ahead on a forked copy on Linux with two cores")
 def test_a_value_computed_ahead_comes_from_a_copy_or_from_here_where_the_copy_fails():
     run = run_python(AHEAD)
@@ -130,7 +131,7 @@ with forking.owned_process():
     assert run_python(code) == {"cores": 1, "forked": False, "here": True}
 
 
-@pytest.mark.skipif(not LINUX or (os.cpu_count() or 1) < 2,
+@pytest.mark.skipif(not LINUX or forking.usable_cores() < 2,
                     reason="computed ahead on a forked copy on Linux with two cores")
 def test_what_a_copy_prints_through_c_stdio_reaches_a_pipe():
     """A solver in the copy prints through the C library, whose buffers ``os._exit`` would drop
@@ -149,7 +150,7 @@ with forking.owned_process():
     assert done.stdout.splitlines() == ["printed in the copy", "True 1"]
 
 
-@pytest.mark.skipif(not LINUX or (os.cpu_count() or 1) < 2,
+@pytest.mark.skipif(not LINUX or forking.usable_cores() < 2,
                     reason="computed ahead on a forked copy on Linux with two cores")
 def test_a_copy_ends_with_the_command_that_forked_it():
     """A command killed while its copy computes leaves no copy behind."""

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import subprocess
 import sys
 
@@ -12,6 +11,7 @@ import numpy as np
 import pytest
 
 from conftest import REPO
+from jumpopt import forking
 from jumpopt.cli import main
 from jumpopt.errors import ProblemError
 from jumpopt.heuristic import plan_heuristic
@@ -257,7 +257,7 @@ print(json.dumps({"started": started, "runs": runs}))
 """
 
 
-@pytest.mark.skipif(not sys.platform.startswith("linux") or (os.cpu_count() or 1) < 2,
+@pytest.mark.skipif(not sys.platform.startswith("linux") or forking.usable_cores() < 2,
                     reason="the push-off is solved ahead on a forked copy on Linux, two cores")
 def test_a_whole_jump_solved_with_its_push_off_ahead_is_the_serial_one_bit_for_bit():
     """In a command's process the whole jump's push-off guess is solved on a forked copy while
