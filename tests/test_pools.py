@@ -159,3 +159,17 @@ def test_without_fork_the_workers_started_ahead_are_spawned():
             environments = [pool.submit(worker_environment).result() for _ in range(2)]
     assert all(environment["forked"] is False for environment in environments)
     assert all("pytest" not in environment["modules"] for environment in environments)
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="CPU affinity is Linux's")
+def test_a_sweep_starts_one_worker_per_core_it_may_run_on():
+    """A job given one core of the machine (its CPU affinity) gets one worker by default."""
+    code = """
+import json, os
+from jumpopt.sweep.pools import worker_count
+os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+print(json.dumps([worker_count(None), worker_count(3)]))
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60, check=True)
+    assert json.loads(done.stdout) == [1, 3]

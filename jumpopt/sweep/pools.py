@@ -11,7 +11,6 @@ import concurrent.futures
 import contextlib
 import importlib
 import multiprocessing
-import os
 import re
 import socket
 import sys
@@ -21,7 +20,13 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..errors import ProblemError
-from ..forking import fork_is_safe, forked_pool, process_is_owned, single_threaded_children
+from ..forking import (
+    fork_is_safe,
+    forked_pool,
+    process_is_owned,
+    single_threaded_children,
+    usable_cores,
+)
 
 EXECUTORS = ("process", "dask", "serial")
 #: How long [s] a Dask scheduler may take to accept a connection and answer its handshake.
@@ -59,8 +64,9 @@ def process_pool(workers: int) -> Iterator[WorkerPool]:
 
 
 def worker_count(workers: int | None) -> int:
-    """The number of workers a pool gets for ``workers`` (None: one per core)."""
-    return workers or os.cpu_count() or 1
+    """The number of workers a pool gets for ``workers`` (None: one per core this process may run
+    on, :func:`~jumpopt.forking.usable_cores`)."""
+    return workers or usable_cores()
 
 
 def _spawned_pool(workers: int) -> concurrent.futures.ProcessPoolExecutor:
