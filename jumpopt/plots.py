@@ -85,14 +85,15 @@ def plotted_plans(results: Mapping[str, PlanResult],
     """Judge each result (by label) on the dense grid and keep its dense motion for drawing.
 
     A plan that cannot be judged between its samples (paper-mode samples of a planner without a
-    continuous motion, :func:`jumpopt.judge.plan_motion`) is drawn at its samples, as reported."""
+    continuous motion, :func:`jumpopt.judge.plan_motion`) is drawn at its push-off samples, as
+    reported (its motion, as the dense one, is the push-off's)."""
     plans = []
     for k, (label, result) in enumerate(results.items()):
         try:
             motion = dense_motion(result, samples)
             judged = judge(result, samples, motion)
         except ProblemError:
-            motion, judged = result.trajectory, result
+            motion, judged = result.trajectory.select("pushoff"), result
         plans.append(PlottedPlan(label=label, result=judged, motion=motion,
                                  model=leg_model(result.problem.robot),
                                  color=_COLORS[k % len(_COLORS)], style=_STYLES[k % len(_STYLES)]))

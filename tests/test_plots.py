@@ -126,6 +126,25 @@ def test_the_flight_estimate_of_a_plan_that_flies_starts_at_its_take_off():
     np.testing.assert_allclose(path.held[0][:, 0], [0.0, 0.0], atol=1e-12)   # the toe on S0
 
 
+def test_a_flying_plan_drawn_at_its_samples_keeps_its_push_off_motion():
+    """A plan that cannot be judged between its samples (paper mode, no interpolant) is drawn at
+    its push-off samples, like the dense motion of any other plan: its flight and landing samples
+    stay out of the push-off figures."""
+    from dataclasses import replace
+
+    problem = with_overrides(make_problem(), {
+        "method": "collocation", "phases": ["pushoff", "flight", "landing"],
+        "collocation.knots": 12, "flight.knots": 10, "landing.knots": 8,
+        "evaluation.mode": "paper"})
+    result = make_planner("collocation").solve(problem)
+    assert result.success, result.message
+    sampled = replace(result, details={k: v for k, v in result.details.items() if k != "stages"})
+    (plan,) = plots.plotted_plans({"sampled": sampled})
+    pushoff = result.trajectory.select("pushoff")
+    assert set(result.trajectory.phase) == {"pushoff", "flight", "landing"}
+    assert set(plan.motion.phase) == {"pushoff"} and np.array_equal(plan.motion.t, pushoff.t)
+
+
 def test_the_animation_blits_the_pixels_of_a_full_redraw(plans):
     """Each GIF frame restores the still background and draws what moves on it: the pixels of
     the frame drawn whole, as matplotlib's Pillow writer draws it."""
