@@ -217,7 +217,8 @@ class Ahead(Generic[T]):
 def computed_ahead(function: Callable[[], T]) -> Ahead[T]:
     """Start computing ``function()`` in a copy of this process forked for it, where
     :func:`may_fork_ahead`, while this process goes on; ``.result()`` then waits for the value.
-    Elsewhere nothing starts and ``.result()`` computes the value here.
+    Elsewhere, or where the system refuses the pipe or the fork, nothing starts and
+    ``.result()`` computes the value here.
 
     The value is the same either way: the copy starts from this process as it is now, so
     ``function`` must read only what exists now, and it must not leave a change this process
@@ -227,9 +228,17 @@ def computed_ahead(function: Callable[[], T]) -> Ahead[T]:
     if not may_fork_ahead():
         return Ahead(function)
     _flush_streams()                              # a buffered line would be printed twice
-    read_end, write_end = os.pipe()
     parent = os.getpid()
-    pid = os.fork()
+    try:
+        read_end, write_end = os.pipe()
+    except OSError:                               # no descriptors left: compute it here
+        return Ahead(function)
+    try:
+        pid = os.fork()
+    except OSError:                               # no process or memory left: compute it here
+        os.close(read_end)
+        os.close(write_end)
+        return Ahead(function)
     if pid == 0:                                  # the copy: compute, send, leave at once
         global _forked_from
         status = 1

@@ -184,3 +184,19 @@ def _running(pid: int) -> bool:
             return stat.read().rsplit(")", 1)[1].split()[0] != "Z"
     except OSError:
         return False
+
+
+@pytest.mark.parametrize("refused", ["pipe", "fork"])
+def test_a_value_the_system_refuses_to_fork_for_is_computed_here(monkeypatch, refused):
+    """A pipe or a fork the system refuses (no descriptor, process or memory left) is no error:
+    the value is computed in this process when asked."""
+    def refuse(*args):
+        raise OSError(11, "Resource temporarily unavailable")
+
+    monkeypatch.setattr(forking, "may_fork_ahead", lambda: True)
+    monkeypatch.setattr(os, refused, refuse)
+    descriptors = len(os.listdir("/proc/self/fd")) if LINUX else None
+    ahead = forking.computed_ahead(lambda: os.getpid())
+    assert not ahead.forked and ahead.result() == os.getpid()
+    if LINUX:
+        assert len(os.listdir("/proc/self/fd")) == descriptors        # the pipe was closed
