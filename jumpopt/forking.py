@@ -19,6 +19,7 @@ import pickle
 import signal
 import sys
 import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, Generic, TypeVar
 
@@ -131,10 +132,35 @@ def run_jobs(jobs: Sequence[Callable[[], Any]], workers: int | None = None) -> l
     global _jobs
     _jobs = list(jobs)
     try:
-        with forked_pool(count) as pool:
-            return list(pool.map(_run_job, range(len(jobs))))
+        pool = forked_pool(count)
+        try:
+            results = pool.map(_run_job, range(len(jobs)))      # forks every worker, or raises
+        except OSError:                 # the system refused a worker: no job ran; run them here
+            stop_pool(pool)
+            return [job() for job in jobs]
+        with pool:
+            return list(results)
     finally:
         _jobs = []
+
+
+def stop_pool(pool: concurrent.futures.ProcessPoolExecutor, within: float = 3.0) -> None:
+    """Shut ``pool`` down without waiting for its workers' tasks: terminate them and wait (at
+    most ``within`` seconds) until each is known to have ended, so that none is left waiting for
+    work (a process that exits waits for its pool's workers). (It reads the executor's private
+    ``_processes``; where it is missing, shutting down waits for the workers.) The executor's
+    own thread reaps dead workers too, and when it reaps one first this process's ``join``
+    returns before the exit code is recorded, hence the wait on it."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        if process.exitcode is None:
+            process.terminate()
+    deadline = time.monotonic() + within
+    for process in processes:
+        process.join(max(0.0, deadline - time.monotonic()))
+        while process.exitcode is None and time.monotonic() < deadline:
+            time.sleep(0.005)
 
 
 def _run_job(index: int) -> Any:

@@ -200,3 +200,26 @@ def test_a_value_the_system_refuses_to_fork_for_is_computed_here(monkeypatch, re
     assert not ahead.forked and ahead.result() == os.getpid()
     if LINUX:
         assert len(os.listdir("/proc/self/fd")) == descriptors        # the pipe was closed
+
+
+@pytest.mark.skipif(not LINUX or forking.usable_cores() < 2,
+                    reason="jobs are forked on Linux, two or more cores")
+def test_jobs_the_system_refuses_to_fork_for_run_here():
+    """The second worker's fork refused: the first is stopped, every job runs here, in order,
+    and the command ends without waiting for a worker."""
+    code = """
+import json, os
+from jumpopt import forking
+real, calls = os.fork, [0]
+def refusing_the_second():
+    calls[0] += 1
+    if calls[0] >= 2:
+        raise OSError(11, "Resource temporarily unavailable")
+    return real()
+with forking.owned_process():
+    os.fork = refusing_the_second
+    results = forking.run_jobs([lambda k=k: (k, os.getpid()) for k in range(4)])
+print(json.dumps({"pid": os.getpid(), "results": results}))
+"""
+    run = run_python(code)
+    assert run["results"] == [[k, run["pid"]] for k in range(4)]

@@ -16,6 +16,7 @@ from concurrent.futures.process import BrokenProcessPool
 import pytest
 
 from jumpopt import forking
+from jumpopt.errors import ProblemError
 from jumpopt.sweep import pools
 from jumpopt.sweep.pools import process_pool
 from jumpopt.sweep.runner import _finished
@@ -173,3 +174,47 @@ print(json.dumps([worker_count(None), worker_count(3)]))
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=60, check=True)
     assert json.loads(done.stdout) == [1, 3]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="workers are forked on Linux")
+def test_workers_the_system_refuses_to_fork_are_spawned_instead():
+    """The second fork refused (no process or memory left): the forked worker that started is
+    stopped, the pool is spawned instead, and the command ends without waiting for anything."""
+    code = """
+import json, os
+from jumpopt.forking import owned_process
+from jumpopt.sweep import pools
+real, calls = os.fork, [0]
+def refusing_the_second():
+    calls[0] += 1
+    if calls[0] >= 2:
+        raise OSError(11, "Resource temporarily unavailable")
+    return real()
+with owned_process():
+    os.fork = refusing_the_second
+    with pools.workers_started_ahead("process", 2):
+        pool, _ = pools._ahead
+        method = pool._mp_context.get_start_method()
+        worker = pool.submit(os.getpid).result(timeout=60)
+print(json.dumps({"method": method, "elsewhere": worker != os.getpid()}))
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120, check=True)
+    assert json.loads(done.stdout.splitlines()[-1]) == {"method": "spawn", "elsewhere": True}
+
+
+def test_workers_the_system_refuses_to_start_at_all_are_a_clear_error(monkeypatch):
+    """No worker process can be started (spawned here: this process has imported numpy): one
+    line naming the setting and what to do, and no worker left waiting."""
+    import multiprocessing.context
+
+    def refuse(process):
+        raise OSError(11, "Resource temporarily unavailable")
+
+    monkeypatch.setattr(multiprocessing.context.SpawnProcess, "_Popen", staticmethod(refuse))
+    with pytest.raises(ProblemError, match=r"^workers: the system refused to start 2 worker "
+                                           r"processes; ask for fewer \(--workers\) or free "
+                                           r"resources$"):
+        with pools.workers_started_ahead("process", 2):
+            pass
+    assert pools._ahead is None

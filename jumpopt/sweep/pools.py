@@ -25,6 +25,7 @@ from ..forking import (
     forked_pool,
     process_is_owned,
     single_threaded_children,
+    stop_pool,
     usable_cores,
 )
 
@@ -113,17 +114,31 @@ def workers_started_ahead(executor: str, workers: int | None, scheduler: str | N
                 with contextlib.suppress(ImportError):     # an optional extra: its own error later
                     importlib.import_module(name)
             if fork_is_safe():                             # the imports started no thread
-                pool, preload = forked_pool(count), ()
+                pool = _started(forked_pool(count), count, ())
         if pool is None:
-            pool = _spawned_pool(count)
-        for _ in range(count):                    # one task each: the pool starts them all now
-            pool.submit(_import_modules, preload)
+            pool = _started(_spawned_pool(count), count, preload)
+            if pool is None:
+                raise ProblemError(f"workers: the system refused to start {count} worker "
+                                   f"processes; ask for fewer (--workers) or free resources")
     _ahead = (pool, count)
     try:
         yield
     finally:
         if _take_ahead(count) is pool:
             _stop(pool)
+
+
+def _started(pool: concurrent.futures.ProcessPoolExecutor, count: int,
+             preload: tuple[str, ...]) -> concurrent.futures.ProcessPoolExecutor | None:
+    """``pool`` with its ``count`` workers started, each importing ``preload`` first; None, the
+    workers that did start stopped, where the system refused one (no process or memory left)."""
+    try:
+        for _ in range(count):                    # one task each: the pool starts them all now
+            pool.submit(_import_modules, preload)
+    except OSError:
+        _stop(pool)
+        return None
+    return pool
 
 
 def _take_ahead(workers: int) -> concurrent.futures.ProcessPoolExecutor | None:
@@ -146,21 +161,9 @@ def _import_modules(names: tuple[str, ...]) -> None:
 
 
 def _stop(pool: concurrent.futures.ProcessPoolExecutor) -> None:
-    """Shut ``pool`` down without waiting for its workers to finish their imports: terminate
-    them and wait (at most :data:`STUCK_AFTER` seconds) until each is known to have ended. (It
-    reads the executor's private ``_processes``; where it is missing, shutting down waits for
-    the workers.) The executor's own thread reaps dead workers too, and when it reaps one first
-    this process's ``join`` returns before the exit code is recorded, hence the wait on it."""
-    processes = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for process in processes:
-        if process.exitcode is None:
-            process.terminate()
-    deadline = time.monotonic() + STUCK_AFTER
-    for process in processes:
-        process.join(max(0.0, deadline - time.monotonic()))
-        while process.exitcode is None and time.monotonic() < deadline:
-            time.sleep(0.005)
+    """Shut ``pool`` down without waiting for its workers to finish their imports
+    (:func:`~jumpopt.forking.stop_pool`, within :data:`STUCK_AFTER` seconds)."""
+    stop_pool(pool, STUCK_AFTER)
 
 
 def _unsticker(pool: concurrent.futures.ProcessPoolExecutor) -> Callable[[], None]:
