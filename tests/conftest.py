@@ -36,3 +36,15 @@ def make_problem(**fields) -> JumpProblem:
     """A paper-like problem (flat, v_to = 0.5 m/s) with ``fields`` overriding its entries."""
     data = {"robot": "miyadaira2018", "takeoff_velocity": 0.5, **fields}
     return problem_from_data(data, "test problem")
+
+
+#: Python code (for a subprocess that has imported ``os``) defining ``refusing_the_second``: an
+#: ``os.fork`` that forks once and then fails as a system out of processes or memory does.
+SECOND_FORK_REFUSED = """
+real, calls = os.fork, [0]
+def refusing_the_second():
+    calls[0] += 1
+    if calls[0] >= 2:
+        raise OSError(11, "Resource temporarily unavailable")
+    return real()
+"""

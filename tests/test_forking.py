@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-from conftest import REPO
+from conftest import REPO, SECOND_FORK_REFUSED
 from jumpopt import forking
 
 LINUX = sys.platform.startswith("linux")
@@ -210,13 +210,7 @@ def test_jobs_the_system_refuses_to_fork_for_run_here():
     code = """
 import json, os
 from jumpopt import forking
-real, calls = os.fork, [0]
-def refusing_the_second():
-    calls[0] += 1
-    if calls[0] >= 2:
-        raise OSError(11, "Resource temporarily unavailable")
-    return real()
-with forking.owned_process():
+""" + SECOND_FORK_REFUSED + """with forking.owned_process():
     os.fork = refusing_the_second
     results = forking.run_jobs([lambda k=k: (k, os.getpid()) for k in range(4)])
 print(json.dumps({"pid": os.getpid(), "results": results}))

@@ -15,6 +15,7 @@ from concurrent.futures.process import BrokenProcessPool
 
 import pytest
 
+from conftest import SECOND_FORK_REFUSED
 from jumpopt import forking
 from jumpopt.errors import ProblemError
 from jumpopt.sweep import pools
@@ -184,13 +185,7 @@ def test_workers_the_system_refuses_to_fork_are_spawned_instead():
 import json, os
 from jumpopt.forking import owned_process
 from jumpopt.sweep import pools
-real, calls = os.fork, [0]
-def refusing_the_second():
-    calls[0] += 1
-    if calls[0] >= 2:
-        raise OSError(11, "Resource temporarily unavailable")
-    return real()
-with owned_process():
+""" + SECOND_FORK_REFUSED + """with owned_process():
     os.fork = refusing_the_second
     with pools.workers_started_ahead("process", 2):
         pool, _ = pools._ahead
