@@ -99,6 +99,9 @@ def workers_started_ahead(executor: str, workers: int | None, scheduler: str | N
       workers on a 2-core machine, where the three processes' imports otherwise compete for the
       cores (the ``jumpopt sweep`` and ``jumpopt robustness`` commands). A pool started later
       (after a worker died) is spawned.
+    * Where the system refuses a fork (no process or memory left), the workers that started are
+      stopped and the pool is spawned instead; where it refuses those too, a
+      :class:`~jumpopt.errors.ProblemError` names ``workers``.
 
     The commands open this before they import the rest of their machinery.
     """
