@@ -19,7 +19,7 @@ from typing import Any
 
 from .. import __version__
 from ..errors import ProblemError
-from ..fileio import atomic_path, write_json, write_text
+from ..fileio import write_json, write_text
 from ..forking import run_jobs
 from ..result import PlanResult
 from ..sim.plan import read_plan
@@ -75,10 +75,9 @@ class RobustnessResult:
 
 def _write_figure(path: Path, draw: Callable[..., Any], *arguments: Any) -> Path:
     """Draw the figure ``draw(*arguments)`` and write it to ``path`` (PNG, atomically)."""
-    figure = draw(*arguments)
-    with atomic_path(path, suffix=".png") as temporary:
-        figure.savefig(temporary, dpi=100)
-    return path
+    from ..plots import save_figure
+
+    return save_figure(draw(*arguments), path, dpi=100)
 
 
 def _plan_identity(plan: PlanResult, folder: str) -> dict[str, Any]:

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
-from ..fileio import atomic_path, write_json, write_text
+from ..fileio import write_json, write_text
 from ..result import PlanResult
 from .figure import simulation_figure
 from .measures import FIGURE_FILE, SIMULATION_FILE, TRACE_FILE, Check, SimulationMeasures, SimulationTrace
@@ -98,8 +98,6 @@ class SimulationReport:
 
     def write_figure(self, folder: str | Path) -> Path:
         """Write ``simulation.png`` to ``folder`` (atomically); return its path."""
-        path = Path(folder) / FIGURE_FILE
-        image = self.figure()              # a bare Figure: no pyplot state to close
-        with atomic_path(path, suffix=".png") as temporary:
-            image.savefig(temporary, dpi=100)
-        return path
+        from ..plots import save_figure
+
+        return save_figure(self.figure(), Path(folder) / FIGURE_FILE, dpi=100)
