@@ -56,6 +56,16 @@ PLANNERS: dict[str, Callable[[bool], Planner]] = {
 }
 
 
+#: The methods whose planners start from a warm start; every other planner is direct
+#: (a :class:`FunctionPlanner`: it ignores one).
+WARM_STARTED_METHODS = ("collocation",)
+
+
+def takes_warm_start(method: str) -> bool:
+    """Whether the planner of ``method`` uses a warm start (see :data:`WARM_STARTED_METHODS`)."""
+    return method in WARM_STARTED_METHODS
+
+
 def make_planner(method: str, reproducible: bool = False) -> Planner:
     """A new planner session for ``method``; unknown names list the valid ones.
 

@@ -265,3 +265,23 @@ def test_cli_export_model_bad_input(tmp_path, capsys, args, pattern):
     one_error(code, err, pattern)
     assert not (tmp_path / "m.xml").exists()
 
+
+
+def test_the_sim_package_imports_its_modules_when_a_name_is_used():
+    """``jumpopt.sim`` resolves each public name from its module on first use: naming the file
+    names imports none of the simulation's machinery (nor MuJoCo, nor matplotlib), and every
+    name of ``__all__`` resolves; an unknown name is an AttributeError."""
+    import subprocess
+
+    script = ("import sys\nfrom jumpopt.sim import SIMULATION_FILE\n"
+              "print(sorted(m for m in sys.modules if m.startswith('jumpopt.sim')),"
+              " 'mujoco' in sys.modules, 'matplotlib' in sys.modules)\n")
+    shown = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                           check=True)
+    assert shown.stdout.split() == ["['jumpopt.sim',", "'jumpopt.sim.measures']", "False",
+                                    "False"]
+    import jumpopt.sim as sim
+
+    assert all(getattr(sim, name) is not None for name in sim.__all__)
+    with pytest.raises(AttributeError, match="no attribute 'nothing'"):
+        sim.nothing  # noqa: B018

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import concurrent.futures
 import csv
 import io
 import json
@@ -23,9 +24,16 @@ from jumpopt.cli import main
 from jumpopt.errors import ProblemError
 from jumpopt.result import PlanResult
 from jumpopt.sweep import is_angle_field, load_sweep, run_sweep, sweep_from_data
-from jumpopt.sweep.pools import worker_pool
-from jumpopt.sweep.runner import ContinuationScheduler, predictor_factor, worker_environment
-from jumpopt.sweep.store import RECORD_FILE, PointRecord
+from jumpopt.sweep.pools import WorkerPool, worker_pool
+from jumpopt.sweep.runner import (
+    ContinuationScheduler,
+    _drive,
+    _in_flight,
+    _NoBar,
+    predictor_factor,
+    worker_environment,
+)
+from jumpopt.sweep.store import RECORD_FILE, PointRecord, SweepStore
 
 ROBOT = str(PROBLEMS / "robots" / "miyadaira2018.yaml")
 HEURISTICS = ["heuristic", "heuristic_adjusted"]
@@ -232,6 +240,46 @@ def test_chains_run_along_the_first_axis_and_resume_from_done_points():
     key = scheduler.next_task()
     assert key in (("heuristic", 0), ("heuristic", 4))
     assert scheduler.warm_start(key) == ("heuristic", 2)
+
+
+def test_only_tasks_of_planners_without_warm_starts_may_wait_queued():
+    sweep = sweep_from_data(sweep_data([{"field": "tilt", "values": [0.0, 0.01]}],
+                                       variants=["heuristic", "optimized"]), "mixed.yaml")
+    scheduler = ContinuationScheduler(sweep, {})
+    queued = [scheduler.next_task(direct_only=True) for _ in range(3)]
+    assert queued[:2] == [("heuristic", 0), ("heuristic", 1)] and queued[2] is None
+    assert scheduler.next_task() == ("optimized", 0)      # the others still take any task
+
+
+def test_a_broken_pool_counts_a_death_for_the_tasks_it_was_running_only():
+    submitted = [("h", 0), ("h", 1), ("h", 2), ("h", 3)]
+    running, queued = _in_flight(submitted, [(("h", 1), None, None)], capacity=2)
+    assert running == [("h", 0), ("h", 2)] and queued == [("h", 3)]
+
+
+def test_workers_find_direct_tasks_queued_and_warm_started_ones_sent_when_free(tmp_path):
+    """A pool takes up to ``capacity + queued`` tasks of planners without warm starts (so a
+    worker that finishes one starts the next at once), but a task that warm-starts is sent only
+    to a free worker, after the neighbour it starts from has finished."""
+    sweep = sweep_from_data(sweep_data([{"field": "tilt", "values": [0.0, 0.01, 0.02]}],
+                                       variants=["heuristic", "optimized"]), "mixed.yaml")
+    store = SweepStore.open(tmp_path / "out", sweep)
+    seen: list[tuple[str, int, bool]] = []           # variant, tasks outstanding, warm start
+    outstanding: list[concurrent.futures.Future] = []
+    with concurrent.futures.ThreadPoolExecutor(1) as worker:    # one worker, in order
+
+        def submit(function, task):
+            outstanding[:] = [f for f in outstanding if not f.done()]
+            seen.append((task["variant"], len(outstanding), task["warm_start"] is not None))
+            outstanding.append(worker.submit(function, task))
+            return outstanding[-1]
+
+        pool = WorkerPool(submit=submit, capacity=1, queued=1)
+        _drive(sweep, store, ContinuationScheduler(sweep, {}), pool, True, _NoBar(), 0)
+    assert max(n for variant, n, _ in seen if variant == "heuristic") == 1
+    assert [(n, warm) for variant, n, warm in seen if variant == "optimized"] == [
+        (0, False), (0, True), (0, True)]
+    assert len(store.done) == 6
 
 
 # -- running -----------------------------------------------------------------------------------
@@ -736,3 +784,20 @@ def test_one_value_axes_draw_their_figures(tmp_path):
     assert result.complete
     assert sorted(p.name for p in (tmp_path / "out" / "figures").iterdir()) == [
         "feasibility.png", "margin_momentum.png", "peak_torque.png"]
+
+
+def test_progress_bar_only_when_asked(tmp_path, capsys):
+    """A sweep shows its bar on stderr with ``progress``; without, tqdm is not even imported (a
+    quiet sweep's start pays neither its import nor its monitor thread)."""
+    sweep = sweep_from_data(sweep_data([{"field": "tilt", "values": [0.0, 0.01]}],
+                                       variants=["heuristic"]), "p.yaml")
+    run_sweep(sweep, tmp_path / "shown", executor="serial", figures=False, progress=True)
+    assert "2/2" in capsys.readouterr().err
+    quiet = sweep_data([{"field": "tilt", "values": [0.0]}], variants=["heuristic"])
+    script = ("import sys\nfrom jumpopt.sweep import run_sweep, sweep_from_data\n"
+              f"sweep = sweep_from_data({quiet!r}, 'q.yaml')\n"
+              f"run_sweep(sweep, {str(tmp_path / 'quiet')!r}, executor='serial', figures=False)\n"
+              "print('tqdm' in sys.modules)\n")
+    shown = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                           check=True)
+    assert shown.stdout.strip() == "False" and shown.stderr == ""

@@ -13,21 +13,55 @@ Modules, each importing only those above it (no cycle):
 * :mod:`~jumpopt.sim.evaluate`: from a raw run to its report (events, measures, checks);
 * :mod:`~jumpopt.sim.simulate`: :func:`simulate_result` and :func:`simulate_folder`.
 
-Importing this package imports neither MuJoCo nor matplotlib.
+Importing this package imports neither MuJoCo nor matplotlib, nor any of its modules: the names
+below are imported when first used, so that a sweep that only names :data:`SIMULATION_FILE` does
+not import the simulation's machinery (about 30 ms of each sweep's start).
 """
 
-from .disturbance import Disturbance
-from .measures import FIGURE_FILE, SIMULATION_FILE, TRACE_COLUMNS, TRACE_FILE, Check
-from .plan import check_robot, read_plan, robot_differences
-from .reference import FlightReference, PlanReference
-from .report import SimulationReport
-from .run import RawRun, check_simulable, has_landing, import_mujoco, run_simulation
-from .settings import SimulationSettings, SimulationTolerances
-from .simulate import simulate_folder, simulate_result
+from __future__ import annotations
 
-__all__ = [
-    "FIGURE_FILE", "SIMULATION_FILE", "TRACE_COLUMNS", "TRACE_FILE", "Check", "Disturbance",
-    "FlightReference", "PlanReference", "RawRun", "SimulationReport", "SimulationSettings",
-    "SimulationTolerances", "check_robot", "check_simulable", "has_landing", "import_mujoco",
-    "read_plan", "robot_differences", "run_simulation", "simulate_folder", "simulate_result",
-]
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .disturbance import Disturbance as Disturbance
+    from .measures import FIGURE_FILE as FIGURE_FILE
+    from .measures import SIMULATION_FILE as SIMULATION_FILE
+    from .measures import TRACE_COLUMNS as TRACE_COLUMNS
+    from .measures import TRACE_FILE as TRACE_FILE
+    from .measures import Check as Check
+    from .plan import check_robot as check_robot
+    from .plan import read_plan as read_plan
+    from .plan import robot_differences as robot_differences
+    from .reference import FlightReference as FlightReference
+    from .reference import PlanReference as PlanReference
+    from .report import SimulationReport as SimulationReport
+    from .run import RawRun as RawRun
+    from .run import check_simulable as check_simulable
+    from .run import has_landing as has_landing
+    from .run import import_mujoco as import_mujoco
+    from .run import run_simulation as run_simulation
+    from .settings import SimulationSettings as SimulationSettings
+    from .settings import SimulationTolerances as SimulationTolerances
+    from .simulate import simulate_folder as simulate_folder
+    from .simulate import simulate_result as simulate_result
+
+#: Each public name and the module of this package that defines it.
+_HOMES = {
+    "Disturbance": "disturbance", "FIGURE_FILE": "measures", "SIMULATION_FILE": "measures",
+    "TRACE_COLUMNS": "measures", "TRACE_FILE": "measures", "Check": "measures",
+    "check_robot": "plan", "read_plan": "plan", "robot_differences": "plan",
+    "FlightReference": "reference", "PlanReference": "reference", "SimulationReport": "report",
+    "RawRun": "run", "check_simulable": "run", "has_landing": "run", "import_mujoco": "run",
+    "run_simulation": "run", "SimulationSettings": "settings",
+    "SimulationTolerances": "settings", "simulate_folder": "simulate",
+    "simulate_result": "simulate",
+}
+
+__all__ = sorted(_HOMES)
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _HOMES:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f".{_HOMES[name]}", __name__), name)

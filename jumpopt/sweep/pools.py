@@ -45,13 +45,17 @@ STUCK_AFTER = 3.0
 @dataclass(frozen=True)
 class WorkerPool:
     """A place to run tasks: ``submit(fn, arg)`` returns a concurrent future; ``capacity`` is the
-    number of tasks that run at once; ``watch()``, called by the sweep loop whenever no task has
-    finished for a second, breaks a pool that a dead worker has left stuck (its pending futures
-    then raise :class:`concurrent.futures.process.BrokenProcessPool`)."""
+    number of tasks that run at once; ``queued`` how many more may wait queued in front of the
+    workers, so that a worker that finishes one starts the next without waiting for this
+    process to hear of it (those of a process pool run in the order submitted); ``watch()``,
+    called by the sweep loop whenever no task has finished for a second, breaks a pool that a
+    dead worker has left stuck (its pending futures then raise
+    :class:`concurrent.futures.process.BrokenProcessPool`)."""
 
     submit: Callable[..., concurrent.futures.Future]
     capacity: int
     watch: Callable[[], None] = lambda: None
+    queued: int = 0
 
 
 @contextlib.contextmanager
@@ -59,9 +63,10 @@ def process_pool(workers: int) -> Iterator[WorkerPool]:
     """``workers`` spawned processes (they import jumpopt from this process's ``sys.path``),
     each single-threaded (:func:`~jumpopt.forking.single_threaded_children`); or the workers
     :func:`workers_started_ahead` started (spawned or forked) when they are as many."""
-    ahead = _take_ahead(workers)
-    with single_threaded_children(), ahead or _spawned_pool(workers) as pool:
-        yield WorkerPool(submit=pool.submit, capacity=workers, watch=_unsticker(pool))
+    started = _take_ahead(workers)
+    with single_threaded_children(), started or _spawned_pool(workers) as pool:
+        yield WorkerPool(submit=pool.submit, capacity=workers, watch=_unsticker(pool),
+                         queued=workers)
 
 
 def worker_count(workers: int | None) -> int:
@@ -266,7 +271,7 @@ def dask_pool(workers: int, scheduler: str | None,
                                    f"({exc})") from None
         capacity = max(1, sum(client.nthreads().values()))
         executor = client.get_executor(pure=False)
-        yield WorkerPool(submit=executor.submit, capacity=capacity)
+        yield WorkerPool(submit=executor.submit, capacity=capacity, queued=capacity)
 
 
 @contextlib.contextmanager

@@ -26,12 +26,19 @@ step beyond that neighbour is finished and successful too, and the swept values 
 lie on one line, the task carries it as well: the worker moves the neighbour's NLP solution along
 their secant (:meth:`~jumpopt.result.WarmStart.extrapolated`, continuation's predictor step), and
 solves the point again from the neighbour as it is if that start fails.
+
+Beyond one task per worker, a pool holds up to :attr:`~jumpopt.sweep.pools.WorkerPool.queued`
+more waiting in front of its workers, so that a worker that finishes one starts the next without
+waiting for this process to hear of it: only tasks of planners that take no warm start
+(:func:`~jumpopt.planners.takes_warm_start`), which need no result still to come. When a pool
+breaks, a death is counted for the tasks its workers were running, not for those that waited.
 """
 
 from __future__ import annotations
 
 import collections
 import concurrent.futures
+import contextlib
 import functools
 import math
 import os
@@ -50,7 +57,7 @@ from ..errors import JumpoptError, ResultError
 from ..fileio import json_text
 from ..forking import THREAD_VARIABLES, forked_worker
 from ..judge import with_verdict
-from ..planners import FunctionPlanner, Planner, make_planner
+from ..planners import FunctionPlanner, Planner, make_planner, takes_warm_start
 from ..problem import problem_from_data
 from ..result import SOLUTION_FILE, SUMMARY_FILE, TRAJECTORY_FILE, PlanResult, WarmStart
 from ..sim import SIMULATION_FILE
@@ -232,12 +239,15 @@ class ContinuationScheduler:
     def __init__(self, sweep: Sweep, done: dict[TaskKey, PointRecord]):
         self._where: dict[TaskKey, tuple[tuple[Any, ...], int]] = {}
         self._chains: dict[tuple[Any, ...], _Chain] = {}
+        self._direct: set[tuple[Any, ...]] = set()      # chains of planners without warm starts
         for key in sweep.tasks():
             chain_key, position = sweep.chain(*key)
             self._where[key] = (chain_key, position)
             chain = self._chains.setdefault(chain_key, _Chain(keys={}, pending=set()))
             chain.keys[position] = key
             chain.pending.add(position)
+            if not takes_warm_start(sweep.problems[key].method):
+                self._direct.add(chain_key)
         for key in done:
             chain_key, position = self._where[key]
             self._chains[chain_key].pending.discard(position)
@@ -245,9 +255,12 @@ class ContinuationScheduler:
             chain_key, position = self._where[key]
             self._chains[chain_key].finish(position, record.outcome in USABLE)
 
-    def next_task(self) -> TaskKey | None:
-        """The task to start now, or None when nothing is pending."""
-        chains = [c for c in self._chains.values() if c.pending]
+    def next_task(self, direct_only: bool = False) -> TaskKey | None:
+        """The task to start now, or None when nothing is pending; ``direct_only``: only a task
+        whose planner takes no warm start (one that may wait queued: it needs no result that is
+        still to come)."""
+        chains = [c for k, c in self._chains.items()
+                  if c.pending and (not direct_only or k in self._direct)]
         for chain in chains:
             if chain.ready:
                 return chain.take(min(chain.ready))
@@ -410,14 +423,11 @@ def run_tasks(sweep: Sweep, store: SweepStore, *, workers: int | None = None,
     pool, then recorded as ``crash``. ``then(pool)`` is called once every task is saved, before
     the pool closes (not at all when ``store`` held every task already: no pool was started).
     """
-    from tqdm import tqdm
-
     total = len(sweep.tasks())
     if len(store.done) == total:
         return
     scheduler_ = ContinuationScheduler(sweep, store.done)
-    bar = tqdm(total=total, initial=len(store.done), desc=sweep.name, unit="point",
-               disable=not progress, dynamic_ncols=True, smoothing=0.1)
+    bar = _progress_bar(sweep.name, total, len(store.done)) if progress else _NoBar()
     failures = sum(r.outcome not in USABLE for r in store.done.values())
     deaths: dict[TaskKey, int] = {}
     with bar:
@@ -444,15 +454,37 @@ def run_tasks(sweep: Sweep, store: SweepStore, *, workers: int | None = None,
                         bar.update(1)
                     else:
                         scheduler_.retry(key)
+                for key in died.queued:                    # never started: no death counted
+                    scheduler_.retry(key)
+
+
+def _progress_bar(name: str, total: int, done: int) -> Any:
+    """The progress bar on stderr (tqdm, imported only for it: 60 ms of a process that shows
+    none, and a monitor thread)."""
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=done, desc=name, unit="point", dynamic_ncols=True,
+                smoothing=0.1)
+
+
+class _NoBar(contextlib.nullcontext):
+    """The progress bar of a sweep that shows none."""
+
+    def update(self, count: int = 1) -> None:
+        pass
+
+    def set_postfix(self, **values: Any) -> None:
+        pass
 
 
 class _PoolDied(Exception):
-    """The process pool broke (a worker died); ``running`` were the tasks in flight and
-    ``completed`` the tasks the pool had finished before."""
+    """The process pool broke (a worker died); ``running`` were the tasks its workers were
+    running, ``queued`` those waiting for a worker, and ``completed`` the tasks the pool had
+    finished before."""
 
-    def __init__(self, running: list[TaskKey], completed: int):
+    def __init__(self, running: list[TaskKey], queued: list[TaskKey], completed: int):
         super().__init__(f"{len(running)} task(s) lost with a worker process")
-        self.running, self.completed = running, completed
+        self.running, self.queued, self.completed = running, queued, completed
 
 
 #: Threads of the sweep's process that write the arrived points' folders, so that waiting for
@@ -498,6 +530,17 @@ def _finished(running: dict[concurrent.futures.Future, Any],
         pool.watch()
 
 
+def _in_flight(submitted: list[TaskKey], arrived: list[tuple[TaskKey, Any, Any]],
+               capacity: int) -> tuple[list[TaskKey], list[TaskKey]]:
+    """The tasks a pool that broke did not finish (``submitted``, in the order submitted, less
+    those that ``arrived``), split into those its workers were running and those that were
+    waiting queued: a process pool runs its tasks in the order submitted, so the first
+    ``capacity`` unfinished ones were the running ones."""
+    done = {key for key, _, _ in arrived}
+    unfinished = [key for key in submitted if key not in done]
+    return unfinished[:capacity], unfinished[capacity:]
+
+
 def _dispatch(sweep: Sweep, store: SweepStore, scheduler: ContinuationScheduler,
               pool: WorkerPool, warm_start: bool, bar: Any, failures: int,
               writers: concurrent.futures.Executor, saves: list[concurrent.futures.Future]) -> int:
@@ -507,8 +550,8 @@ def _dispatch(sweep: Sweep, store: SweepStore, scheduler: ContinuationScheduler,
     recent = _RecentFiles(store, size=8 * pool.capacity)
 
     def fill() -> None:
-        while len(running) < pool.capacity:
-            key = scheduler.next_task()
+        while len(running) < pool.capacity + pool.queued:
+            key = scheduler.next_task(direct_only=len(running) >= pool.capacity)
             if key is None:
                 return
             warm = scheduler.warm_start(key) if warm_start else None
@@ -523,6 +566,7 @@ def _dispatch(sweep: Sweep, store: SweepStore, scheduler: ContinuationScheduler,
         if not running:
             return failures
         finished = _finished(running, pool)
+        submitted = [key for key, _ in running.values()]      # in the order submitted
         arrived, lost = [], []
         for future in finished:
             key, warm = running.pop(future)
@@ -548,4 +592,4 @@ def _dispatch(sweep: Sweep, store: SweepStore, scheduler: ContinuationScheduler,
         failures += sum(record.outcome not in USABLE for _, record, _ in arrived)
         bar.set_postfix(failed=failures, refresh=False)
         if lost:
-            raise _PoolDied([*lost, *(k for k, _ in running.values())], completed)
+            raise _PoolDied(*_in_flight(submitted, arrived, pool.capacity), completed)
