@@ -801,3 +801,16 @@ def test_progress_bar_only_when_asked(tmp_path, capsys):
     shown = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                            check=True)
     assert shown.stdout.strip() == "False" and shown.stderr == ""
+
+
+def test_points_of_a_direct_planner_name_no_seed(tmp_path):
+    """The heuristics take no warm start: their records and the report say so, while the
+    optimizer's chain is seeded point by point."""
+    sweep = sweep_from_data(sweep_data([{"field": "tilt", "values": [0.0, 0.01, 0.02]}],
+                                       variants=["heuristic", "optimized"]), "seeds.yaml")
+    result = run_sweep(sweep, tmp_path / "out", executor="serial", figures=False)
+    seeds = {key: record.warm_start for key, record in result.records.items()}
+    assert [seeds[("heuristic", k)] for k in range(3)] == [None, None, None]
+    assert [seeds[("optimized", k)] for k in range(3)] == [None, 0, 1]
+    report = (tmp_path / "out" / "report.md").read_text()
+    assert "| heuristic | " in report and report.split("| heuristic | ")[1].split(" | ")[1] == "0"

@@ -20,8 +20,10 @@ Continuation (:class:`ContinuationScheduler`): the points of one variant that di
 first axis form a chain. The next task given to a free worker is, in order of preference, a
 pending point next to a finished point of its chain; the first point of a chain not yet started;
 else the pending point farthest from any finished or running point of its chain (a new seed, so
-two workers can extend one chain from both ends). Each task starts from the nearest finished,
-successful point of its chain (``warm_start``), or cold when there is none. When the point one
+two workers can extend one chain from both ends). Each task of a planner that takes warm starts
+(:func:`~jumpopt.planners.takes_warm_start`) starts from the nearest finished, successful point
+of its chain (``warm_start``), or cold when there is none; a direct planner's task carries none
+(its record names no seed). When the point one
 step beyond that neighbour is finished and successful too, and the swept values of the three
 lie on one line, the task carries it as well: the worker moves the neighbour's NLP solution along
 their secant (:meth:`~jumpopt.result.WarmStart.extrapolated`, continuation's predictor step), and
@@ -268,6 +270,11 @@ class ContinuationScheduler:
             if not chain.running and not chain.finished:
                 return chain.take(min(chain.pending))
         return chains[0].take(chains[0].seed()) if chains else None
+
+    def warms(self, key: TaskKey) -> bool:
+        """Whether ``key``'s planner takes a warm start (a direct planner's task gets none: its
+        record names no seed)."""
+        return self._where[key][0] not in self._direct
 
     def warm_start(self, key: TaskKey) -> TaskKey | None:
         """The nearest finished, successful task of ``key``'s chain (ties: the lower position)."""
@@ -554,7 +561,7 @@ def _dispatch(sweep: Sweep, store: SweepStore, scheduler: ContinuationScheduler,
             key = scheduler.next_task(direct_only=len(running) >= pool.capacity)
             if key is None:
                 return
-            warm = scheduler.warm_start(key) if warm_start else None
+            warm = scheduler.warm_start(key) if warm_start and scheduler.warms(key) else None
             warm_files = recent.get(warm) if warm else None
             task = _task(sweep, key, warm_files, store.folder_of(*warm) if warm else None,
                          _previous(sweep, scheduler, recent, store, key, warm, warm_files))
