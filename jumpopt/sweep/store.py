@@ -25,7 +25,7 @@ import json
 import math
 import shutil
 from collections import Counter
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -104,7 +104,10 @@ class PointRecord:
                 **{f"limits.{k}": v for k, v in self.limits.items()}, **self.row}
 
     def to_data(self) -> dict[str, Any]:
-        return asdict(self)
+        """The record as plain data (``point.json``): its fields by name, the dicts as they are
+        (:func:`dataclasses.asdict` would deep-copy them: 0.8 ms a point in the sweep's
+        process, for the same text)."""
+        return {item.name: getattr(self, item.name) for item in fields(self)}
 
     @classmethod
     def from_data(cls, data: dict[str, Any], source: str) -> PointRecord:
