@@ -213,3 +213,36 @@ def test_workers_the_system_refuses_to_start_at_all_are_a_clear_error(monkeypatc
         with pools.workers_started_ahead("process", 2):
             pass
     assert pools._ahead is None
+
+
+def test_a_pool_the_system_refuses_a_worker_stops_the_sweep_with_a_clear_error(monkeypatch,
+                                                                                tmp_path):
+    """A sweep run from Python starts its spawned workers as tasks arrive; when the system
+    refuses the second one, the sweep stops with one line naming the setting (not the system's
+    OSError), and no worker is left running."""
+    import multiprocessing
+    import multiprocessing.context
+
+    from conftest import PROBLEMS
+    from jumpopt.sweep import run_sweep, sweep_from_data
+
+    real, calls = multiprocessing.context.SpawnProcess._Popen, [0]
+
+    def refusing_the_second(process):
+        calls[0] += 1
+        if calls[0] >= 2:
+            raise OSError(11, "Resource temporarily unavailable")
+        return real(process)
+
+    monkeypatch.setattr(multiprocessing.context.SpawnProcess, "_Popen",
+                        staticmethod(refusing_the_second))
+    sweep = sweep_from_data({
+        "name": "refused", "variants": ["heuristic"],
+        "base": {"name": "r", "robot": str(PROBLEMS / "robots" / "miyadaira2018.yaml"),
+                 "takeoff_velocity": 0.5},
+        "axes": [{"field": "tilt", "values": [0.0, 0.01, 0.02]}]}, "refused.yaml")
+    with pytest.raises(ProblemError, match=r"^workers: the system refused to start a worker "
+                                           r"process \(Resource temporarily unavailable\); ask "
+                                           r"for fewer \(--workers\) or free resources$"):
+        run_sweep(sweep, tmp_path / "out", workers=2, figures=False)
+    assert multiprocessing.active_children() == []

@@ -75,9 +75,24 @@ def worker_count(workers: int | None) -> int:
     return workers or usable_cores()
 
 
+class _SpawnedPool(concurrent.futures.ProcessPoolExecutor):
+    """A pool of spawned workers, which it starts as tasks arrive: a worker process the system
+    refuses to start (no process or memory left) is a :class:`~jumpopt.errors.ProblemError`
+    naming ``workers``, not the system's OSError (a sweep stops there, its finished points
+    saved)."""
+
+    def submit(self, function: Callable[..., Any], /, *args: Any,
+               **kwargs: Any) -> concurrent.futures.Future:
+        try:
+            return super().submit(function, *args, **kwargs)
+        except OSError as exc:
+            raise ProblemError(f"workers: the system refused to start a worker process "
+                               f"({exc.strerror or exc}); ask for fewer (--workers) or free "
+                               "resources") from None
+
+
 def _spawned_pool(workers: int) -> concurrent.futures.ProcessPoolExecutor:
-    return concurrent.futures.ProcessPoolExecutor(
-        max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+    return _SpawnedPool(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
 
 
 #: The pool :func:`workers_started_ahead` started and no :func:`process_pool` has taken yet, with
@@ -143,7 +158,7 @@ def _started(pool: concurrent.futures.ProcessPoolExecutor, count: int,
     try:
         for _ in range(count):                    # one task each: the pool starts them all now
             pool.submit(_import_modules, preload)
-    except OSError:
+    except (OSError, ProblemError):             # a spawned pool says ProblemError (_SpawnedPool)
         _stop(pool)
         return None
     return pool
