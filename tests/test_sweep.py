@@ -251,6 +251,17 @@ def test_only_tasks_of_planners_without_warm_starts_may_wait_queued():
     assert scheduler.next_task() == ("optimized", 0)      # the others still take any task
 
 
+def test_a_chain_along_method_keeps_its_optimizer_points_warm_started():
+    """A sweep along ``method`` mixes a direct planner and the optimizer in one chain: none of its
+    tasks waits queued, and only the optimizer's take warm starts."""
+    sweep = sweep_from_data(sweep_data(
+        [{"field": "method", "values": ["heuristic", "collocation", "collocation"]}],
+        variants=[{"name": "mixed", "overrides": {}}]), "method.yaml")
+    scheduler = ContinuationScheduler(sweep, {})
+    assert scheduler.next_task(direct_only=True) is None
+    assert [scheduler.warms(("mixed", k)) for k in range(3)] == [False, True, True]
+
+
 def test_a_broken_pool_counts_a_death_for_the_tasks_it_was_running_only():
     submitted = [("h", 0), ("h", 1), ("h", 2), ("h", 3)]
     running, queued = _in_flight(submitted, [(("h", 1), None, None)], capacity=2)

@@ -241,15 +241,18 @@ class ContinuationScheduler:
     def __init__(self, sweep: Sweep, done: dict[TaskKey, PointRecord]):
         self._where: dict[TaskKey, tuple[tuple[Any, ...], int]] = {}
         self._chains: dict[tuple[Any, ...], _Chain] = {}
-        self._direct: set[tuple[Any, ...]] = set()      # chains of planners without warm starts
+        self._warms = {key: takes_warm_start(sweep.problems[key].method)
+                       for key in sweep.tasks()}
         for key in sweep.tasks():
             chain_key, position = sweep.chain(*key)
             self._where[key] = (chain_key, position)
             chain = self._chains.setdefault(chain_key, _Chain(keys={}, pending=set()))
             chain.keys[position] = key
             chain.pending.add(position)
-            if not takes_warm_start(sweep.problems[key].method):
-                self._direct.add(chain_key)
+        # the chains whose every task's planner takes no warm start (a sweep along ``method``
+        # mixes them in one chain)
+        self._direct = {chain_key for chain_key, chain in self._chains.items()
+                        if not any(self._warms[key] for key in chain.keys.values())}
         for key in done:
             chain_key, position = self._where[key]
             self._chains[chain_key].pending.discard(position)
@@ -259,8 +262,8 @@ class ContinuationScheduler:
 
     def next_task(self, direct_only: bool = False) -> TaskKey | None:
         """The task to start now, or None when nothing is pending; ``direct_only``: only a task
-        whose planner takes no warm start (one that may wait queued: it needs no result that is
-        still to come)."""
+        of a chain whose planners take no warm start (one that may wait queued: it needs no
+        result that is still to come)."""
         chains = [c for k, c in self._chains.items()
                   if c.pending and (not direct_only or k in self._direct)]
         for chain in chains:
@@ -274,7 +277,7 @@ class ContinuationScheduler:
     def warms(self, key: TaskKey) -> bool:
         """Whether ``key``'s planner takes a warm start (a direct planner's task gets none: its
         record names no seed)."""
-        return self._where[key][0] not in self._direct
+        return self._warms[key]
 
     def warm_start(self, key: TaskKey) -> TaskKey | None:
         """The nearest finished, successful task of ``key``'s chain (ties: the lower position)."""

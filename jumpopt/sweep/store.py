@@ -105,7 +105,7 @@ class PointRecord:
 
     def to_data(self) -> dict[str, Any]:
         """The record as plain data (``point.json``): its fields by name, the dicts as they are
-        (:func:`dataclasses.asdict` would deep-copy them: 0.8 ms a point in the sweep's
+        (:func:`dataclasses.asdict` would deep-copy them: 0.5 ms a point in the sweep's
         process, for the same text)."""
         return {item.name: getattr(self, item.name) for item in fields(self)}
 
