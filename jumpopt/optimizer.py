@@ -29,7 +29,7 @@ from .flight import paper_landing_estimate
 from .forking import Ahead, computed_ahead
 from .heuristic import HeuristicPlan, backward_differences
 from .metrics import PAPER_MARGIN_FRACTION, evaluate_samples, summarize, threshold_crossings
-from .ocp.guess import StageMotion, heuristic_pushoff, whole_jump
+from .ocp.guess import FlightGuess, StageMotion, flight_guess, heuristic_pushoff, whole_jump
 from .ocp.junctions import crouch_posture
 from .ocp.mesh import Mesh
 from .ocp.refine import measure
@@ -47,6 +47,9 @@ from .problem import JumpProblem
 from .result import PlanResult, WarmStart
 from .robot import JOINTS, LegModel, leg_model
 
+#: A whole jump's push-off solved alone (:meth:`CollocationPlanner._solved_pushoff`): its stage's
+#: data (None where it failed), the session's solve counts after it, and its flight guess.
+SolvedPushoff = tuple[dict | None, dict, FlightGuess | None]
 #: IPOPT settings of a warm start (primal and dual from a neighbouring solution). With the adaptive
 #: μ a re-solve 1° away takes 3 iterations and matches a cold solve to 1e-8 in the objective
 #: (benchmarks/bench_collocation.py). MUMPS' permuting and scaling of the KKT matrix (ICNTL(6),
@@ -279,19 +282,20 @@ class CollocationPlanner:
 
     def _guess(self, problem, nlp: Transcription, plan: HeuristicPlan, crouch,
                motions: dict[str, StageMotion] | None,
-               pushoff: Ahead[tuple[dict | None, dict]] | None = None) -> np.ndarray:
+               pushoff: Ahead[SolvedPushoff] | None = None) -> np.ndarray:
         """The initial decision vector: ``motions`` where given, the rest from the push-off guess
         (``pushoff``: a whole jump's push-off started by :meth:`_pushoff_ahead`)."""
         motions = dict(motions or {})
+        flight = None
         if "pushoff" not in motions:
-            motions["pushoff"] = self._pushoff_guess(problem, plan, pushoff)
+            motions["pushoff"], flight = self._pushoff_guess(problem, plan, pushoff)
         if any(name not in motions for name in problem.phases):
             motions = {**whole_jump(plan.model, plan.phi, tuple(problem.phases),
-                                    motions["pushoff"], crouch), **motions}
+                                    motions["pushoff"], crouch, flight), **motions}
         return pack_guess(nlp, motions, problem.tilt)
 
     def _pushoff_ahead(self, problem: JumpProblem,
-                       source) -> Ahead[tuple[dict | None, dict]] | None:
+                       source) -> Ahead[SolvedPushoff] | None:
         """A whole jump's optimized push-off (the guess of its push-off stage), started now: in a
         forked copy of this session where :func:`~jumpopt.forking.computed_ahead` may fork (a
         command's own process), so that it solves while the whole jump's NLP and solver are
@@ -301,25 +305,33 @@ class CollocationPlanner:
             return None
         return computed_ahead(functools.partial(self._solved_pushoff, problem))
 
-    def _solved_pushoff(self, problem: JumpProblem) -> tuple[dict | None, dict]:
+    def _solved_pushoff(self, problem: JumpProblem) -> SolvedPushoff:
         """The push-off of whole-jump ``problem`` optimized alone: its stage's data (None where it
-        fails) and this session's solve counts after it (they choose the evaluation of later
-        solves, :meth:`evaluation`, and must not depend on where it was solved)."""
+        fails), this session's solve counts after it (they choose the evaluation of later
+        solves, :meth:`evaluation`, and must not depend on where it was solved) and, with a
+        flight, that push-off's take-off flown freely (:func:`~jumpopt.ocp.guess.flight_guess`:
+        about 55 ms that a forked copy spends while this process builds the solver)."""
         pushoff = self.solve(problem.model_copy(update={"phases": ("pushoff",)}))
         data = pushoff.details["stages"]["pushoff"] if pushoff.success else None
-        return data, dict(self._solves)
+        flight = None
+        if data is not None and "flight" in problem.phases:
+            takeoff = StageMotion.of(StageInterpolant.from_data(data)).end()[:3]
+            flight = flight_guess(leg_model(problem.robot), problem.tilt, takeoff)
+        return data, dict(self._solves), flight
 
     def _pushoff_guess(self, problem: JumpProblem, plan: HeuristicPlan,
-                       pushoff: Ahead[tuple[dict | None, dict]] | None = None) -> StageMotion:
+                       pushoff: Ahead[SolvedPushoff] | None = None
+                       ) -> tuple[StageMotion, FlightGuess | None]:
         """The heuristic's push-off; for a whole jump, the optimized push-off when it solves
-        (``pushoff``'s, when started ahead)."""
+        (``pushoff``'s, when started ahead), and its flight guess (None: to be flown from the
+        push-off returned)."""
         if len(problem.phases) > 1:
-            data, solves = (self._solved_pushoff(problem) if pushoff is None
-                            else pushoff.result())
+            data, solves, flight = (self._solved_pushoff(problem) if pushoff is None
+                                    else pushoff.result())
             self._solves.update(solves)
             if data is not None:
-                return StageMotion.of(StageInterpolant.from_data(data))
-        return heuristic_pushoff(plan)
+                return StageMotion.of(StageInterpolant.from_data(data)), flight
+        return heuristic_pushoff(plan), None
 
     def _run(self, problem, nlp, x0, duals, params, lbx, ubx) -> SolveOutcome:
         solver, evaluation = self._solver(problem, nlp, warm=duals is not None)

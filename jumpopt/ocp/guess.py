@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..flight import paper_landing_estimate
-from ..freeflight import JointMotion, fly_joints
+from ..freeflight import FreeFlight, JointMotion, fly_joints
 from ..heuristic import HeuristicPlan
 from ..robot import LegModel
 from .stages import StageInterpolant, impact
@@ -52,7 +52,16 @@ def heuristic_pushoff(plan: HeuristicPlan) -> StageMotion:
     return StageMotion(motion, plan.takeoff_time)
 
 
-def free_flight(model: LegModel, phi: float, takeoff: tuple) -> StageMotion:
+@dataclass(frozen=True)
+class FlightGuess:
+    """What the flight's guess is made of, as plain arrays (so that it may be computed on a forked
+    copy of the process and sent back): the joints' quintic and the chain flown along it."""
+
+    joints: JointMotion
+    flown: FreeFlight
+
+
+def flight_guess(model: LegModel, phi: float, takeoff: tuple) -> FlightGuess:
     """The take-off state ``takeoff`` = (q, q̇, q̈) (3 each) flown freely: the foot leaves the
     plane at rest, and the joints continue from their take-off angles, rates and accelerations
     along a quintic back to rest in the take-off posture over the paper's estimated flight time
@@ -65,7 +74,13 @@ def free_flight(model: LegModel, phi: float, takeoff: tuple) -> StageMotion:
     correction = estimate.ankle_correction if abs(estimate.rotation) > 1e-6 else 0.0
     joints = JointMotion(q_to, np.array([correction, 0.0, 0.0]), qd_to, qdd_to,
                          estimate.flight_time)
-    flown = fly_joints(model, phi, joints, np.zeros(3))
+    return FlightGuess(joints, fly_joints(model, phi, joints, np.zeros(3)))
+
+
+def free_flight(model: LegModel, guess: FlightGuess) -> StageMotion:
+    """The flight stage's guess motion of :func:`flight_guess`'s ``guess``, its torques the joint
+    rows of the floating chain's inverse dynamics."""
+    joints, flown = guess.joints, guess.flown
     floating = model.floating
 
     def motion(t):
@@ -103,13 +118,16 @@ def into_crouch(model: LegModel, phi: float, flight: StageMotion, crouch: np.nda
 
 
 def whole_jump(model: LegModel, phi: float, phases: tuple[str, ...], pushoff: StageMotion,
-               crouch: np.ndarray | None) -> dict[str, StageMotion]:
-    """Stage motions of every phase, continuing a push-off guess: its take-off flown freely, then
-    a move from touchdown into the crouch."""
+               crouch: np.ndarray | None, flight: FlightGuess | None = None
+               ) -> dict[str, StageMotion]:
+    """Stage motions of every phase, continuing a push-off guess: its take-off flown freely
+    (``flight``: :func:`flight_guess` of ``pushoff``'s end, when the caller has it), then a move
+    from touchdown into the crouch."""
     motions = {"pushoff": pushoff}
     if "flight" in phases:
-        q_to, qd_to, qdd_to, _ = pushoff.end()
-        motions["flight"] = free_flight(model, phi, (q_to, qd_to, qdd_to))
+        if flight is None:
+            flight = flight_guess(model, phi, pushoff.end()[:3])
+        motions["flight"] = free_flight(model, flight)
     if "landing" in phases:
         motions["landing"] = into_crouch(model, phi, motions["flight"], crouch)
     return motions
