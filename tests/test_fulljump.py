@@ -237,9 +237,12 @@ with forking.owned_process():
     from jumpopt import optimizer
     from jumpopt.problem import with_overrides
     from jumpopt.reproduce import case_problem
-    started = []
+    started, here = [], []
     def recorded(function):
-        ahead = forking.computed_ahead(function)
+        def counted():                 # appends in whichever process computes the value
+            here.append(1)
+            return function()
+        ahead = forking.computed_ahead(counted)
         started.append(ahead.forked)
         return ahead
     optimizer.computed_ahead = recorded
@@ -253,6 +256,7 @@ with forking.owned_process():
         result = planner.solve(problem)
         runs.append({"x": result.solution["x"], "success": result.success,
                      "solves": sorted(planner._solves.values())})
+        runs[-1]["computed_here"] = len(here)
 print(json.dumps({"started": started, "runs": runs}))
 """
 
@@ -268,4 +272,6 @@ def test_a_whole_jump_solved_with_its_push_off_ahead_is_the_serial_one_bit_for_b
     run = json.loads(done.stdout.splitlines()[-1])
     assert run["started"] == [True, False]
     forked, serial = run["runs"]
+    # the copy's value was used (push-off and flight guess pickled back), not computed again here
+    assert forked.pop("computed_here") == 0 and serial.pop("computed_here") == 1
     assert forked["success"] and forked == serial
