@@ -11,10 +11,13 @@ docs/files.md.
 from __future__ import annotations
 
 import argparse
+import gc
 import json
+import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import NoReturn
 
 from . import __version__
 from . import commands as toolkit
@@ -530,6 +533,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("jumpopt: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:             # the reader of the output left (``jumpopt list | head``)
+        _drop_stdout()
+        return EXIT_BROKEN_PIPE
     except Exception as exc:
         if args.debug:
             raise
@@ -552,5 +558,38 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_BAD_INPUT
 
 
+#: The exit code of a command whose reader closed its output: 128 + SIGPIPE, as a shell reports
+#: a process that signal ended.
+EXIT_BROKEN_PIPE = 141
+
+
+def _drop_stdout() -> None:
+    """Point standard output at the null device, so that the exit's flush of what is left
+    in its buffer fails neither loudly nor again."""
+    try:
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):      # no real file behind sys.stdout
+        pass
+
+
+def command() -> NoReturn:
+    """The ``jumpopt`` console script and ``python -m jumpopt``: :func:`main`, then the end of the
+    process, with the objects it made frozen out of the interpreter's last garbage collections
+    (:func:`gc.freeze`).
+
+    Everything a command writes is whole and closed when :func:`main` returns (atomic writes,
+    pools and forked copies stopped), and the exit still runs the ``atexit`` handlers and flushes
+    the streams; what the freeze skips is collecting the process's reference cycles (modules,
+    classes, CasADi and pydantic objects) only to free memory the exit frees anyway: 0.13–0.18 s
+    of a ``jumpopt solve`` (a push-off, a whole jump), measured between :func:`main`'s return and
+    the process's end, against 0.03 s frozen. Not in :func:`main` itself, which a test or a
+    script may call many times in one process.
+    """
+    code = main()
+    gc.freeze()
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    command()

@@ -150,3 +150,59 @@ def test_heuristic_refuses_a_horizontal_takeoff_speed(tmp_path, capsys):
     code, _, err = run(["solve", write_problem(tmp_path, takeoff_velocity_y=0.1), "--out",
                         str(tmp_path / "r")], capsys)
     assert code == 2 and "takeoff_velocity_y: the heuristic holds y_CoM fixed" in err
+
+
+FROZEN_EXIT = """
+import atexit, gc, sys
+atexit.register(lambda: print("frozen at exit:", gc.get_freeze_count() > 0, flush=True))
+sys.argv = ["jumpopt", *sys.argv[1:]]
+from jumpopt.cli import command
+command()
+"""
+
+
+@pytest.mark.parametrize("arguments, code", [(["list"], 0), (["validate", "missing.yaml"], 2)])
+def test_the_command_exits_with_its_code_its_atexit_handlers_run_and_no_last_collection(
+        tmp_path, arguments, code):
+    """The console script's process ends with :func:`main`'s exit code, its output flushed and
+    its ``atexit`` handlers run, but with the objects it made frozen (the interpreter's last
+    garbage collections skip them: 0.1 s of a solve)."""
+    done = subprocess.run([sys.executable, "-c", FROZEN_EXIT, *arguments], capture_output=True,
+                          text=True, timeout=120, cwd=tmp_path)
+    assert done.returncode == code
+    assert done.stdout.rstrip().endswith("frozen at exit: True")
+    assert (code == 0) == ("paper:case01" in done.stdout)
+    assert (code == 2) == done.stderr.startswith("jumpopt: error: ")
+
+
+def test_a_reader_that_closes_the_output_ends_the_command_quietly(tmp_path):
+    """``jumpopt list | head -1``: the reader leaves before the listing is written; the command
+    ends with 141 (128 + SIGPIPE, as a shell reports it) and says nothing on stderr."""
+    process = subprocess.Popen([sys.executable, "-m", "jumpopt", "list"], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, cwd=tmp_path)
+    process.stdout.close()                          # before the command writes its listing
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 141 and err == b""
+
+
+def test_an_interrupted_command_says_so_and_exits_130(tmp_path):
+    """Ctrl-C in the middle of a command's work: one line, ``jumpopt: interrupted``, exit 130."""
+    import signal
+    import time
+
+    sweep = {"name": "slow", "variants": ["heuristic"],
+             "base": {"name": "s", "robot": str(PROBLEMS / "robots" / "miyadaira2018.yaml"),
+                      "takeoff_velocity": 0.5, "evaluation": {"mode": "exact", "samples": 2001}},
+             "axes": [{"field": "tilt", "values": {"start": -0.15, "stop": 0.15, "num": 200}}]}
+    path, out = tmp_path / "slow.yaml", tmp_path / "out"
+    path.write_text(yaml.safe_dump(sweep))
+    process = subprocess.Popen([sys.executable, "-m", "jumpopt", "sweep", str(path), "--out",
+                                str(out), "--executor", "serial", "--quiet"],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=tmp_path)
+    deadline = time.monotonic() + 60
+    while not list(out.glob("points/heuristic/*/point.json")) and time.monotonic() < deadline:
+        assert process.poll() is None, process.stderr.read().decode()
+        time.sleep(0.01)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130 and err.decode() == "jumpopt: interrupted\n"
