@@ -581,10 +581,10 @@ def command() -> NoReturn:
     Everything a command writes is whole and closed when :func:`main` returns (atomic writes,
     pools and forked copies stopped), and the exit still runs the ``atexit`` handlers and flushes
     the streams; what the freeze skips is collecting the process's reference cycles (modules,
-    classes, CasADi and pydantic objects) only to free memory the exit frees anyway: 0.13–0.18 s
-    of a ``jumpopt solve`` (a push-off, a whole jump), measured between :func:`main`'s return and
-    the process's end, against 0.03 s frozen. Not in :func:`main` itself, which a test or a
-    script may call many times in one process.
+    classes, CasADi and pydantic objects) only to free memory the exit frees anyway: 0.11–0.18 s
+    of a ``jumpopt solve`` (a push-off, a whole jump) or a sweep, measured between :func:`main`'s
+    return and the process's end, against 0.02 s frozen. Not in :func:`main` itself, which a
+    test or a script may call many times in one process.
     """
     code = main()
     gc.freeze()
