@@ -411,9 +411,7 @@ def pushoff_strip_figure(plans: Sequence[PlottedPlan], step: float = 0.02, most:
         threshold = plan.result.metrics.zmp_force_threshold * plan.weight
         for k, instant in enumerate(instants):
             i = int(np.argmin(np.abs(motion.t - instant)))
-            joints = np.asarray(plan.model.joint_positions(motion.q[i], plan.phi))
-            sole = joints[:, 1] - joints[:, 0]
-            heel = joints[:, 0] + sole * plan.model.foot_length / np.linalg.norm(sole)
+            joints, heel = _posture(plan.model, motion.q[i], plan.phi)
             offset = k * spacing
             _ground(ax, plan.phi, heel_y - 0.02, toe_y + 0.03, offset)
             _draw_posture(ax, joints, heel, offset, plan.color)
@@ -449,9 +447,7 @@ def _jump_frames(plan: PlottedPlan, frame_step: float) -> list[tuple[np.ndarray,
     motion, model = plan.motion, plan.model
     frames = []
     for i in _frame_samples(motion.t, frame_step):
-        joints = np.asarray(model.joint_positions(motion.q[i], plan.phi))
-        sole = joints[:, 1] - joints[:, 0]
-        heel = joints[:, 0] + sole * model.foot_length / np.linalg.norm(sole)
+        joints, heel = _posture(model, motion.q[i], plan.phi)
         frames.append((np.column_stack([joints, heel]), motion.com[i], float(motion.t[i])))
     landing = plan.result.landing
     if landing is not None:
@@ -460,6 +456,14 @@ def _jump_frames(plan: PlottedPlan, frame_step: float) -> list[tuple[np.ndarray,
         for k in range(1, count):
             frames.append((path.corrected[k], path.com[k], float(motion.t[-1] + path.t[k])))
     return frames
+
+
+def _posture(model, q: np.ndarray, phi: float) -> tuple[np.ndarray, np.ndarray]:
+    """The joint positions (2, 6) of the fixed-base leg at angles ``q`` (3,) on tilt ``phi`` and
+    its heel (2,): the sole's length from the toe, along the sole."""
+    joints = np.asarray(model.joint_positions(q, phi))
+    sole = joints[:, 1] - joints[:, 0]
+    return joints, joints[:, 0] + sole * model.foot_length / np.linalg.norm(sole)
 
 
 def _planned_frames(plan: PlottedPlan, trajectory: Trajectory,
