@@ -315,8 +315,8 @@ class CollocationPlanner:
         data = pushoff.details["stages"]["pushoff"] if pushoff.success else None
         flight = None
         if data is not None and "flight" in problem.phases:
-            takeoff = StageMotion.of(StageInterpolant.from_data(data)).end()[:3]
-            flight = flight_guess(leg_model(problem.robot), problem.tilt, takeoff)
+            flight = flight_guess(leg_model(problem.robot), problem.tilt,
+                                  StageMotion.of(StageInterpolant.from_data(data)))
         return data, dict(self._solves), flight
 
     def _pushoff_guess(self, problem: JumpProblem, plan: HeuristicPlan,

@@ -61,14 +61,14 @@ class FlightGuess:
     flown: FreeFlight
 
 
-def flight_guess(model: LegModel, phi: float, takeoff: tuple) -> FlightGuess:
-    """The take-off state ``takeoff`` = (q, q̇, q̈) (3 each) flown freely: the foot leaves the
+def flight_guess(model: LegModel, phi: float, pushoff: StageMotion) -> FlightGuess:
+    """The take-off state (q, q̇, q̈) at the end of ``pushoff`` flown freely: the foot leaves the
     plane at rest, and the joints continue from their take-off angles, rates and accelerations
     along a quintic back to rest in the take-off posture over the paper's estimated flight time
     (with the ankle levelled as eq. 39 intends when the take-off has angular momentum). So the
     guess meets the lift-off junction (continuous joint motion, the foot at rest) and lands near
     the take-off height."""
-    q_to, qd_to, qdd_to = (np.asarray(a, dtype=float) for a in takeoff)
+    q_to, qd_to, qdd_to = (np.asarray(a, dtype=float) for a in pushoff.end()[:3])
     com_velocity = np.asarray(model.com_velocity(q_to, qd_to, phi)).ravel()
     estimate = paper_landing_estimate(model, phi, q_to, qd_to, com_velocity)
     correction = estimate.ankle_correction if abs(estimate.rotation) > 1e-6 else 0.0
@@ -121,12 +121,12 @@ def whole_jump(model: LegModel, phi: float, phases: tuple[str, ...], pushoff: St
                crouch: np.ndarray | None, flight: FlightGuess | None = None
                ) -> dict[str, StageMotion]:
     """Stage motions of every phase, continuing a push-off guess: its take-off flown freely
-    (``flight``: :func:`flight_guess` of ``pushoff``'s end, when the caller has it), then a move
-    from touchdown into the crouch."""
+    (``flight``: :func:`flight_guess` of ``pushoff``, when the caller has it), then a move from
+    touchdown into the crouch."""
     motions = {"pushoff": pushoff}
     if "flight" in phases:
         if flight is None:
-            flight = flight_guess(model, phi, pushoff.end()[:3])
+            flight = flight_guess(model, phi, pushoff)
         motions["flight"] = free_flight(model, flight)
     if "landing" in phases:
         motions["landing"] = into_crouch(model, phi, motions["flight"], crouch)
