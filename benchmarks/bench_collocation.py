@@ -12,7 +12,8 @@ Times are wall-clock medians of repeats in this process (the IPOPT time as CasAD
 the whole planner call including the initial guess and the dense re-evaluation). Run on an idle
 machine: ``python benchmarks/bench_collocation.py [--repeats 7] [--no-jit]``. Each row gives its
 cold and warm IPOPT times as ratios to the reference row (N = 50, φ = 0, default settings,
-measured first in the same process); the machine and its load are printed.
+measured first in the same process); the machine and its load are printed, and every row's
+medians are written to ``results/benchmarks/bench_collocation.json`` (``--json``).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import os
 import statistics
 import time
 
-from bench_process import machine
+from _timing import RESULTS, machine, write_medians
 
 from jumpopt.optimizer import CollocationPlanner
 from jumpopt.problem import with_overrides
@@ -67,7 +68,7 @@ def measure(planner: CollocationPlanner, knots: int, tilt: float, repeats: int, 
     }
 
 
-def row(label: str, figures: dict, reference: dict) -> str:
+def line(label: str, figures: dict, reference: dict) -> str:
     """One configuration's figures; ``x ref``: its cold and warm IPOPT times as ratios to the
     reference configuration's cold time (N = 50, φ = 0, default settings, measured first)."""
     ratios = (f"x ref {figures['cold'] / reference['cold']:5.2f} / "
@@ -84,11 +85,20 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--no-jit", action="store_true", help="skip the compiled runs")
+    parser.add_argument("--json", default=str(RESULTS / "bench_collocation.json"))
     args = parser.parse_args()
+    start = machine()
     print("jumpopt collocation benchmark: medians of", args.repeats, "repeats; IPOPT time (whole "
-          "planner call in parentheses); machine", machine())
+          "planner call in parentheses); machine", start)
     planner = CollocationPlanner("expanded")   # every repeat on the same evaluation
     reference = measure(planner, 50, 0.0, args.repeats)
+    rows = {}
+
+    def row(label: str, figures: dict, reference: dict) -> str:
+        rows[label] = {**figures, "cold_ratio": figures["cold"] / reference["cold"],
+                       "warm_ratio": figures["warm"] / reference["cold"]}
+        return line(label, figures, reference)
+
     print(row("reference: N= 50 phi= +0.0 deg", reference, reference))
     print("\n-- trapezoidal, inverse dynamics, interpreted (default) --")
     for knots in (25, 50, 100):
@@ -113,6 +123,9 @@ def main() -> None:
     except Exception as exc:   # reported, not hidden: FATROP needs a stage-wise NLP
         print(f"FATROP not measured: {exc}")
     print("load average after:", [round(x, 2) for x in os.getloadavg()])
+    write_medians(args.json, "bench_collocation", start,
+                  {"reference: N= 50 phi= +0.0 deg, cold IPOPT time": reference["cold"]}, rows,
+                  repeats=args.repeats, ratios="cold and warm IPOPT times / the reference's cold")
 
 
 if __name__ == "__main__":

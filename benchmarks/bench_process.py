@@ -43,7 +43,6 @@ import argparse
 import csv
 import json
 import os
-import platform
 import resource
 import statistics
 import subprocess
@@ -53,17 +52,12 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from _timing import machine
+
 REPO = Path(__file__).resolve().parents[1]
 CASE = REPO / "problems" / "optimized" / "case03.yaml"
 SWEEP = REPO / "problems" / "sweeps" / "paper_tilt.yaml"
 CACHE_VARIABLE = "JUMPOPT_CACHE_DIR"
-
-
-def machine() -> dict[str, object]:
-    cpu = next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text()
-                .splitlines() if line.startswith("model name")), platform.processor())
-    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
-            "load_average": list(os.getloadavg())}
 
 
 #: Where the timed processes keep their bytecode (set by :func:`main`): Python's own cache, as an

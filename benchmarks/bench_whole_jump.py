@@ -3,7 +3,8 @@
 
 ``jumpopt solve`` on ``problems/full_jump/{flat,tilt_plus10deg,tilt_minus10deg}.yaml`` with
 ``method: collocation`` and ``phases: [pushoff, flight, landing]`` (written to a scratch folder,
-the robot by absolute path), with a filled solver cache (the untimed first runs fill it). Every
+the robot by absolute path), with a filled solver cache and Python's bytecode cache (the untimed
+first runs fill both). Every
 figure is the median of interleaved repeats (one repeat runs every configuration once, in turn),
 printed beside the bare import, with the plan's whole-jump iterations and refinement rounds read
 from its ``summary.json``. ``--before CHECKOUT`` times the same problems with the code of an
@@ -20,6 +21,7 @@ later runs).
 
 Run from the repository root: ``python benchmarks/bench_whole_jump.py [--repeats 3]
 [--before CHECKOUT] [--jit]``. Other processes inflate the times: the load average is printed.
+The medians are written to ``results/benchmarks/bench_whole_jump.json`` (``--json``).
 """
 
 from __future__ import annotations
@@ -31,10 +33,12 @@ import sys
 import tempfile
 from pathlib import Path
 
-from bench_process import interleaved, machine, process_time
+from _timing import RESULTS, machine, row, write_medians
+from bench_process import BYTECODE, interleaved, process_time
 
 REPO = Path(__file__).resolve().parents[1]
 TILTS = ("flat", "tilt_plus10deg", "tilt_minus10deg")
+BARE = "bare import casadi, numpy"
 
 
 def whole_jump_file(name: str, scratch: Path, checkout: Path, jit: bool = False,
@@ -89,12 +93,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jit-cache", type=Path, default=None,
                         help="solver cache of the --jit rows (default: the user's, so that the "
                              "one compile, about 80 s, serves later runs)")
+    parser.add_argument("--json", default=str(RESULTS / "bench_whole_jump.json"))
     args = parser.parse_args(argv)
+    start = machine()
     checkouts = {"now": REPO} | ({"before": args.before.resolve()} if args.before else {})
-    print("machine:", machine())
+    print("machine:", start)
     with tempfile.TemporaryDirectory(prefix="bench_whole_jump_") as folder:
         scratch = Path(folder)
-        configurations = {"bare import casadi, numpy": lambda: process_time(
+        BYTECODE["prefix"] = scratch / "pycache"       # as installed: .pyc files, filled untimed
+        configurations = {BARE: lambda: process_time(
             [sys.executable, "-c", "import casadi, numpy"], scratch / "bare")}
         notes = {}
         for label, checkout in checkouts.items():
@@ -140,11 +147,15 @@ def main(argv: list[str] | None = None) -> int:
                 configurations[key] = lambda c=command, k=cache: process_time(c, k)
                 notes[key] = iterations(out)
         medians = interleaved(configurations, args.repeats)
-    bare = medians["bare import casadi, numpy"]
+    references = {BARE: medians[BARE]}
     print(f"medians of {args.repeats} interleaved repeats; load average now {os.getloadavg()}")
     for name, value in medians.items():
-        print(f"  {name}: {value:.3f} s = {value / bare:.1f}x the bare import"
+        print(f"  {name}: {value:.3f} s = {value / references[BARE]:.1f}x the bare import"
               + (f" ({notes[name]})" if name in notes else ""))
+    write_medians(args.json, "bench_whole_jump", start, references,
+                  {name: row(value, BARE, references, **({"plan": notes[name]} if name in notes
+                                                         else {}))
+                   for name, value in medians.items()}, repeats=args.repeats)
     return 0
 
 
