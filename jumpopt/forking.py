@@ -11,9 +11,7 @@ call inside someone else's program.
 
 from __future__ import annotations
 
-import concurrent.futures
 import contextlib
-import multiprocessing
 import os
 import pickle
 import signal
@@ -21,7 +19,10 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
-from typing import Any, Generic, TypeVar
+from typing import TYPE_CHECKING, Any, Generic, TypeVar
+
+if TYPE_CHECKING:
+    import concurrent.futures
 
 T = TypeVar("T")
 
@@ -84,7 +85,7 @@ def fork_is_safe() -> bool:
     start method the platform supports without caveats), with no thread but the main one, neither
     Python's nor a library's (``/proc/self/task``: a multi-threaded BLAS, for one): a fork copies
     the locks other threads hold, locked for ever, but not the threads that would release them."""
-    if not sys.platform.startswith("linux") or "fork" not in multiprocessing.get_all_start_methods():
+    if not sys.platform.startswith("linux") or not hasattr(os, "fork"):
         return False
     try:
         native = len(os.listdir("/proc/self/task"))
@@ -97,6 +98,9 @@ def forked_pool(workers: int) -> concurrent.futures.ProcessPoolExecutor:
     """A pool whose workers are forked from this process, all at its first submit (before the
     pool starts its own thread: :class:`~concurrent.futures.ProcessPoolExecutor` forks every
     worker up front with the ``fork`` context)."""
+    import concurrent.futures  # with logging, 9 ms that a command forking no pool never spends
+    import multiprocessing
+
     global _forked_from
     _forked_from = os.getpid()
     return concurrent.futures.ProcessPoolExecutor(
