@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
@@ -173,6 +174,34 @@ def test_the_command_exits_with_its_code_its_atexit_handlers_run_and_no_last_col
     assert done.stdout.rstrip().endswith("frozen at exit: True")
     assert (code == 0) == ("paper:case01" in done.stdout)
     assert (code == 2) == done.stderr.startswith("jumpopt: error: ")
+
+
+PLUGINS_AT_EXIT = """
+import atexit, os, sys
+def report():
+    import pydantic.plugin._loader as loader
+    print("plugins:", repr(os.environ.get("PYDANTIC_DISABLE_PLUGINS")), loader._plugins is None,
+          flush=True)
+atexit.register(report)
+sys.argv = ["jumpopt", *sys.argv[1:]]
+from jumpopt.cli import command
+command()
+"""
+
+
+@pytest.mark.parametrize("given, kept, searched", [(None, "'__all__'", False), ("", "''", True)])
+def test_the_command_loads_no_pydantic_plugins_unless_its_environment_asks(tmp_path, given, kept,
+                                                                           searched):
+    """The console script's process sets ``PYDANTIC_DISABLE_PLUGINS=__all__`` where it is unset,
+    so that validating a problem does not search every installed distribution for plugins (38 ms
+    a process); a value the user set is kept (empty: the plugins are searched and loaded)."""
+    env = {key: value for key, value in os.environ.items() if key != "PYDANTIC_DISABLE_PLUGINS"}
+    if given is not None:
+        env["PYDANTIC_DISABLE_PLUGINS"] = given
+    done = subprocess.run([sys.executable, "-c", PLUGINS_AT_EXIT, "validate", str(CASE)],
+                          capture_output=True, text=True, timeout=120, cwd=tmp_path, env=env)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.rstrip().endswith(f"plugins: {kept} {not searched}")
 
 
 def test_a_reader_that_closes_the_output_ends_the_command_quietly(tmp_path):
