@@ -99,3 +99,15 @@ def row(seconds: float, reference: str, references: dict[str, float], **extra: A
     """One row of :func:`write_medians`."""
     return {"seconds": seconds, "reference": reference,
             "ratio": seconds / references[reference], **extra}
+
+
+def report(path: str | Path, benchmark: str, start: dict[str, object],
+           figures: dict[str, tuple[float, str]], **settings: Any) -> None:
+    """Print each of ``figures`` (name → (median [s], the reference it is a ratio to)) beside its
+    ratio, and write them with :func:`write_medians`; a reference is the figure of that name."""
+    references = {label: figures[label][0] for _, label in figures.values()}
+    for name, (seconds, label) in figures.items():
+        print(ratio_line(name, seconds, references[label], label))
+    write_medians(path, benchmark, start, references,
+                  {name: row(seconds, label, references) for name, (seconds, label) in
+                   figures.items()}, **settings)

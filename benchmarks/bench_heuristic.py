@@ -15,16 +15,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from _timing import (
-    REFERENCE_SOLVE,
-    RESULTS,
-    machine,
-    median_time,
-    ratio_line,
-    reference_solve,
-    row,
-    write_medians,
-)
+from _timing import REFERENCE_SOLVE, RESULTS, machine, median_time, reference_solve, report
 from bench_process import BYTECODE, interleaved, process_time
 
 BARE = "bare import casadi, numpy (process)"
@@ -71,15 +62,10 @@ def main() -> None:
                                    lambda: process_time(reproduce, cache)},
                               args.process_repeats)
     figures.update({name: (value, BARE) for name, value in medians.items()})
-    references = {REFERENCE_SOLVE: figures[REFERENCE_SOLVE][0], BARE: figures[BARE][0]}
     print(f"heuristic planner: medians of {args.repeats} in-process calls ({few} model builds) "
           f"and {args.process_repeats} interleaved processes; machine {start}")
-    for name, (seconds, label) in figures.items():
-        print(ratio_line(name, seconds, references[label], label))
-    write_medians(args.json, "bench_heuristic", start, references,
-                  {name: row(seconds, label, references)
-                   for name, (seconds, label) in figures.items()},
-                  repeats=args.repeats, process_repeats=args.process_repeats)
+    report(args.json, "bench_heuristic", start, figures, repeats=args.repeats,
+           process_repeats=args.process_repeats)
 
 
 if __name__ == "__main__":

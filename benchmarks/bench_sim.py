@@ -11,16 +11,8 @@ from __future__ import annotations
 import argparse
 import tempfile
 
-from _timing import (
-    REFERENCE_SOLVE,
-    RESULTS,
-    machine,
-    median_time,
-    ratio_line,
-    reference_solve,
-    row,
-    write_medians,
-)
+from _timing import REFERENCE_SOLVE, RESULTS, machine, median_time, reference_solve
+from _timing import report as report_medians
 
 
 def main() -> None:
@@ -54,13 +46,10 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as folder:
         figures["write simulation.json, trace, figure"] = median_time(
             lambda: report.write(folder), few)
-    references = {REFERENCE_SOLVE: figures[REFERENCE_SOLVE]}
     print(f"MuJoCo check: medians of {args.repeats} ({few} for the last two); machine {start}")
-    for name, seconds in figures.items():
-        print(ratio_line(name, seconds, references[REFERENCE_SOLVE], REFERENCE_SOLVE))
-    write_medians(args.json, "bench_sim", start, references,
-                  {name: row(seconds, REFERENCE_SOLVE, references)
-                   for name, seconds in figures.items()}, repeats=args.repeats)
+    report_medians(args.json, "bench_sim", start,
+           {name: (seconds, REFERENCE_SOLVE) for name, seconds in figures.items()},
+           repeats=args.repeats)
 
 if __name__ == "__main__":
     main()
