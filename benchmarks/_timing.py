@@ -76,8 +76,9 @@ def write_medians(path: str | Path, benchmark: str, start: dict[str, object],
     and at the end), the run's settings, its references' medians [s] and each row (its median
     ``seconds``, the ``reference`` it is a ratio to, the ``ratio``, and what else it measured)."""
     data = _finite({"benchmark": benchmark,
-            "machine": {**start, "load_average_after": list(os.getloadavg())},
-            "settings": settings, "unit": "s (medians)", "references": references, "rows": rows})
+                    "machine": {**start, "load_average_after": list(os.getloadavg())},
+                    "settings": settings, "unit": "s (medians)", "references": references,
+                    "rows": rows})
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n", encoding="utf-8")

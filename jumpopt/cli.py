@@ -24,13 +24,13 @@ from . import commands as toolkit
 from .errors import JumpoptError, ProblemError, ResultError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_VIOLATES = 0, 1, 2, 3
+#: A bug in jumpopt (an exception it did not expect): one line and the path of a log file.
+EXIT_INTERNAL = 4
 #: Set to ``__all__`` for a command's process where the environment does not set it: pydantic then
 #: loads no plugins. Its search for them reads the entry points of every installed distribution,
 #: 38 ms of each process here, for models that are jumpopt's own and that no plugin serves; the
 #: variable set to anything else (``PYDANTIC_DISABLE_PLUGINS=`` loads them all) is kept.
 PLUGINS_VARIABLE = "PYDANTIC_DISABLE_PLUGINS"
-#: A bug in jumpopt (an exception it did not expect): one line and the path of a log file.
-EXIT_INTERNAL = 4
 #: Bounds of ``simulate --timestep`` [s]: MuJoCo's step, 10 times finer to 100 times coarser
 #: than the default 1e-4 s.
 MIN_TIMESTEP, MAX_TIMESTEP = 1e-5, 1e-2
