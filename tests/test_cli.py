@@ -225,9 +225,12 @@ def test_an_interrupted_command_says_so_and_exits_130(tmp_path):
              "axes": [{"field": "tilt", "values": {"start": -0.15, "stop": 0.15, "num": 200}}]}
     path, out = tmp_path / "slow.yaml", tmp_path / "out"
     path.write_text(yaml.safe_dump(sweep))
+    # the command as a terminal starts it: SIGINT at its default, whatever this process inherited
+    # (a shell that runs the suite in the background ignores SIGINT, and so would the command)
     process = subprocess.Popen([sys.executable, "-m", "jumpopt", "sweep", str(path), "--out",
                                 str(out), "--executor", "serial", "--quiet"],
-                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=tmp_path)
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=tmp_path,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 60
     while not list(out.glob("points/heuristic/*/point.json")) and time.monotonic() < deadline:
         assert process.poll() is None, process.stderr.read().decode()
