@@ -67,15 +67,16 @@ class Layout:
         in the order of ``specs``.
         """
         specs = [tuple(spec) + (0,) * (5 - len(spec)) for spec in specs]
-        positions = {name: np.empty((rows, columns), dtype=int)
-                     for name, rows, columns, _, _ in specs}
-        for stage in range(max(first + columns for _, _, columns, _, first in specs)):
-            for name, rows, columns, _, first in specs:
-                if first <= stage < first + columns:
-                    positions[name][:, stage - first] = self.size + np.arange(rows)
-                    self.size += rows
-        for name, _, _, scale, _ in specs:
-            self._register(name, positions[name], scale)
+        stages = max(first + columns for _, _, columns, _, first in specs)
+        counts = np.zeros((stages, len(specs)), dtype=int)    # entries of each block per stage
+        for j, (_, rows, columns, _, first) in enumerate(specs):
+            counts[first:first + columns, j] = rows
+        # where each block's entries start in each stage, stage after stage, blocks in spec order
+        starts = (self.size + np.cumsum(counts.ravel()) - counts.ravel()).reshape(counts.shape)
+        self.size += int(counts.sum())
+        for j, (name, rows, columns, scale, first) in enumerate(specs):
+            indices = starts[first:first + columns, j][None, :] + np.arange(rows)[:, None]
+            self._register(name, indices, scale)
 
     def __contains__(self, name: str) -> bool:
         return name in self.blocks
@@ -85,7 +86,7 @@ class Layout:
         solver sees them (``scaled=False``)."""
         out = {}
         for name, b in self.blocks.items():
-            flat = vector[ca.DM(b.indices.T.ravel().tolist())]   # column by column
+            flat = vector[b.indices.T.ravel().tolist()]   # column by column
             block = ca.reshape(flat, b.rows, b.columns)
             out[name] = block * b.scale if scaled else block
         return out
