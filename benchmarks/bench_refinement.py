@@ -10,10 +10,10 @@ Run from the repository root: ``python benchmarks/bench_refinement.py [--repeats
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import time
-from pathlib import Path
+
+from _timing import RESULTS, machine, row, write_medians
 
 from jumpopt.optimizer import CollocationPlanner
 from jumpopt.problem import with_overrides
@@ -32,9 +32,11 @@ PLANS = {
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--json", default=str(RESULTS / "bench_refinement.json"))
     args = parser.parse_args()
+    host = machine()
     planner = CollocationPlanner("expanded")   # every repeat on the same evaluation
-    report = {}
+    references, rows = {}, {}
     print(f"mesh refinement against a single solve: medians of {args.repeats} interleaved repeats")
     for label, overrides in PLANS.items():
         base = with_overrides(case_problem(3, "exact"), {"method": "collocation", **overrides})
@@ -52,19 +54,20 @@ def main() -> None:
         refined, single = results[True], results[False]
         refinement = refined.details["refinement"]
         medians = {refine: statistics.median(values) for refine, values in times.items()}
-        row = {"rounds": len(refinement["rounds"]), "knots": refinement["knots"],
-               "iterations_refined": refinement["iterations"],
-               "iterations_single": single.details["refinement"]["iterations"],
-               "time_refined": medians[True], "time_single": medians[False],
-               "ratio": medians[True] / medians[False], "success": refined.success}
-        report[label] = row
-        print(f"{label}: {row['rounds']} round(s), knots {row['knots']}, iterations "
-              f"{row['iterations_refined']} vs {row['iterations_single']}, time "
-              f"{medians[True]:.3f} s vs {medians[False]:.3f} s = {row['ratio']:.2f}x")
-    out = Path("results/benchmarks/bench_refinement.json")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(report, indent=1, ensure_ascii=False) + "\n")
-
+        single_label = f"{label}: a single solve"
+        references[single_label] = medians[False]
+        rows[single_label] = row(medians[False], single_label, references,
+                                 iterations=single.details["refinement"]["iterations"])
+        rows[f"{label}: refined"] = row(medians[True], single_label, references,
+                                        rounds=len(refinement["rounds"]),
+                                        knots=refinement["knots"],
+                                        iterations=refinement["iterations"],
+                                        success=refined.success)
+        print(f"{label}: {len(refinement['rounds'])} round(s), knots {refinement['knots']}, "
+              f"iterations {refinement['iterations']} vs "
+              f"{single.details['refinement']['iterations']}, time {medians[True]:.3f} s vs "
+              f"{medians[False]:.3f} s = {medians[True] / medians[False]:.2f}x")
+    write_medians(args.json, "bench_refinement", host, references, rows, repeats=args.repeats)
 
 if __name__ == "__main__":
     main()

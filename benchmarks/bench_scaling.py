@@ -19,13 +19,14 @@ import argparse
 import json
 import math
 import os
-import platform
 import statistics
 import sys
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
+
+from _timing import machine  # noqa: E402
 
 from jumpopt.optimizer import CollocationPlanner  # noqa: E402
 from jumpopt.problem import load_problem, with_overrides  # noqa: E402
@@ -79,16 +80,6 @@ def measure(knots: int, repeats: int, only: list[str] | None = None,
     return figures
 
 
-def machine() -> str:
-    """The processor's name and the number of cores."""
-    try:
-        names = [line.split(":", 1)[1].strip() for line in
-                 Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("model name")]
-    except OSError:
-        names = []
-    return f"{names[0] if names else platform.processor()}, {os.cpu_count()} cores"
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--knots", type=int, nargs="+", default=[50, 200, 400])
@@ -99,8 +90,9 @@ def main() -> None:
     parser.add_argument("--json", default=str(REPO / "results" / "benchmarks" /
                                               "bench_scaling.json"))
     args = parser.parse_args()
-    load = os.getloadavg()[0]
-    print(f"machine: {machine()}; load average {load:.2f}")
+    start = machine()
+    load = start["load_average"][0]
+    print(f"machine: {start['cpu']}, {start['cores']} cores; load average {load:.2f}")
     results = {}
     for knots in args.knots:
         figures = measure(knots, args.repeats, args.only, args.warm)
@@ -118,7 +110,7 @@ def main() -> None:
                   f"{gap:.1e} rel." + warm + ("" if figure["success"] else "  FAILED"))
     after = os.getloadavg()[0]
     print(f"load average before {load:.2f}, after {after:.2f}")
-    Path(args.json).write_text(json.dumps({"machine": machine(), "load_average": [load, after],
+    Path(args.json).write_text(json.dumps({"machine": start, "load_average": [load, after],
                                            "repeats": args.repeats,
                                            "unit": "s (medians of solver time)",
                                            "results": results}, indent=1) + "\n")
