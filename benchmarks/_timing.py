@@ -32,8 +32,10 @@ def median_time(function: Callable[[], object], repeats: int) -> float:
 
 def machine() -> dict[str, object]:
     """The CPU, its cores, Python's version and the load average now."""
-    cpuinfo = Path("/proc/cpuinfo")
-    lines = cpuinfo.read_text().splitlines() if cpuinfo.exists() else []
+    try:
+        lines = Path("/proc/cpuinfo").read_text().splitlines()
+    except OSError:                     # no /proc (not Linux): the platform's name for it
+        lines = []
     cpu = next((line.split(":", 1)[1].strip() for line in lines if line.startswith("model name")),
                platform.processor())
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),

@@ -110,7 +110,7 @@ def main() -> None:
                   f"{gap:.1e} rel." + warm + ("" if figure["success"] else "  FAILED"))
     after = os.getloadavg()[0]
     print(f"load average before {load:.2f}, after {after:.2f}")
-    Path(args.json).write_text(json.dumps({"machine": start, "load_average": [load, after],
+    Path(args.json).write_text(json.dumps({"machine": {**start, "load_average_after": after},
                                            "repeats": args.repeats,
                                            "unit": "s (medians of solver time)",
                                            "results": results}, indent=1) + "\n")
