@@ -41,7 +41,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import os
 import resource
 import statistics
@@ -52,7 +51,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from _timing import machine
+from _timing import machine, write_medians
+from _timing import row as median_row
 
 REPO = Path(__file__).resolve().parents[1]
 CASE = REPO / "problems" / "optimized" / "case03.yaml"
@@ -285,14 +285,22 @@ def main() -> None:
                     for name, value in sweeps.items()]
     lines += sweep_lines
     print("\n".join(lines))
-    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.json).write_text(json.dumps({
-        "machine": {**before, "load_average_after": list(after)},
-        "repeats": args.repeats, "sweep_repeats": args.sweep_repeats, "unit": "s (medians)",
-        "process": processes, "preparation": preparation, "sweep": sweeps,
-        "sweep_non_solver_share": shares,
-        "sweep_cpu_time": cpu}, indent=1) + "\n")
-
+    references = {name: figures[reference] for name, figures, reference in (
+        ("bare import casadi, numpy", processes, "bare import casadi, numpy"),
+        ("cold + warm solver, each built (before the cache)", preparation,
+         "cold + warm solver, each built (before the cache)"),
+        ("paper_tilt sweep, 2 workers, empty cache", sweeps,
+         "paper_tilt sweep, 2 workers, empty cache"))}
+    rows = {name: median_row(value, "bare import casadi, numpy", references)
+            for name, value in processes.items()}
+    rows.update({name: median_row(value, "cold + warm solver, each built (before the cache)",
+                                  references) for name, value in preparation.items()})
+    rows.update({name: median_row(value, "paper_tilt sweep, 2 workers, empty cache", references,
+                                  ratio_to_bare_import=value / bare,
+                                  non_solver_share=shares[name], cpu_time=cpu[name])
+                 for name, value in sweeps.items()})
+    write_medians(args.json, "bench_process", before, references, rows, repeats=args.repeats,
+                  sweep_repeats=args.sweep_repeats)
 
 if __name__ == "__main__":
     main()
