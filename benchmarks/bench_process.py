@@ -58,6 +58,10 @@ REPO = Path(__file__).resolve().parents[1]
 CASE = REPO / "problems" / "optimized" / "case03.yaml"
 SWEEP = REPO / "problems" / "sweeps" / "paper_tilt.yaml"
 CACHE_VARIABLE = "JUMPOPT_CACHE_DIR"
+#: The reference of each group of figures (the first configuration each group times).
+BARE = "bare import casadi, numpy"
+BUILT = "cold + warm solver, each built (before the cache)"
+EMPTY_CACHE_SWEEP = "paper_tilt sweep, 2 workers, empty cache"
 
 
 #: Where the timed processes keep their bytecode (set by :func:`main`): Python's own cache, as an
@@ -130,7 +134,7 @@ def process_figures(scratch: Path, repeats: int, before: Path | None) -> dict[st
         return scratch / f"empty{next(counter)}"
 
     configurations = {
-        "bare import casadi, numpy": lambda: process_time(
+        BARE: lambda: process_time(
             [python, "-c", "import casadi, numpy"], filled),
         "jumpopt --help": lambda: process_time([python, "-m", "jumpopt", "--help"], filled),
         "import jumpopt.optimizer": lambda: process_time(
@@ -188,7 +192,7 @@ def preparation_figures(scratch: Path, repeats: int) -> dict[str, float]:
     filled = scratch / "prepared"
     cached(lambda: filled)()
     return interleaved({
-        "cold + warm solver, each built (before the cache)": previous,
+        BUILT: previous,
         "cold + warm solver, one build shared, stored": cached(
             lambda: scratch / f"build{next(counter)}"),
         "cold + warm solver, loaded from disk": cached(lambda: filled),
@@ -234,7 +238,7 @@ def sweep_figures(scratch: Path, repeats: int, before: Path | None = None
         return timed
 
     configurations = {
-        "paper_tilt sweep, 2 workers, empty cache": (
+        EMPTY_CACHE_SWEEP: (
             lambda: scratch / f"sweep_empty{next(counter)}", False, REPO),
         "paper_tilt sweep, 2 workers, filled cache": (lambda: filled, False, REPO),
         "paper_tilt sweep, 2 workers, filled cache, figures": (lambda: filled, True, REPO),
@@ -275,32 +279,25 @@ def main() -> None:
     after = os.getloadavg()
     lines = [f"machine: {before['cpu']}, {before['cores']} cores, Python {before['python']}; "
              f"load average before {before['load_average'][0]:.2f}, after {after[0]:.2f}"]
-    lines += report("process wall time", processes, "bare import casadi, numpy")
-    lines += report("solver preparation, case 03, N = 50, IPOPT", preparation,
-                    "cold + warm solver, each built (before the cache)")
-    sweep_lines = report("sweep wall time", sweeps, "paper_tilt sweep, 2 workers, empty cache")
-    bare = processes["bare import casadi, numpy"]
+    lines += report("process wall time", processes, BARE)
+    lines += report("solver preparation, case 03, N = 50, IPOPT", preparation, BUILT)
+    sweep_lines = report("sweep wall time", sweeps, EMPTY_CACHE_SWEEP)
+    bare = processes[BARE]
     sweep_lines += [f"  {name:<52} {value / bare:9.1f}x the bare import, non-solver share "
                     f"{100 * shares[name]:.0f} %, CPU {cpu[name]:.1f} s"
                     for name, value in sweeps.items()]
     lines += sweep_lines
     print("\n".join(lines))
-    references = {name: figures[reference] for name, figures, reference in (
-        ("bare import casadi, numpy", processes, "bare import casadi, numpy"),
-        ("cold + warm solver, each built (before the cache)", preparation,
-         "cold + warm solver, each built (before the cache)"),
-        ("paper_tilt sweep, 2 workers, empty cache", sweeps,
-         "paper_tilt sweep, 2 workers, empty cache"))}
-    rows = {name: median_row(value, "bare import casadi, numpy", references)
-            for name, value in processes.items()}
-    rows.update({name: median_row(value, "cold + warm solver, each built (before the cache)",
-                                  references) for name, value in preparation.items()})
-    rows.update({name: median_row(value, "paper_tilt sweep, 2 workers, empty cache", references,
-                                  ratio_to_bare_import=value / bare,
-                                  non_solver_share=shares[name], cpu_time=cpu[name])
-                 for name, value in sweeps.items()})
+    groups = ((processes, BARE), (preparation, BUILT), (sweeps, EMPTY_CACHE_SWEEP))
+    references = {label: figures[label] for figures, label in groups}
+    rows = {name: median_row(value, label, references) for figures, label in groups
+            for name, value in figures.items()}
+    for name, value in sweeps.items():
+        rows[name].update(ratio_to_bare_import=value / bare, non_solver_share=shares[name],
+                          cpu_time=cpu[name])
     write_medians(args.json, "bench_process", before, references, rows, repeats=args.repeats,
                   sweep_repeats=args.sweep_repeats)
+
 
 if __name__ == "__main__":
     main()

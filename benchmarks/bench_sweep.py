@@ -25,11 +25,10 @@ from pathlib import Path
 
 from _timing import RESULTS, machine, write_medians
 from _timing import row as median_row
-from bench_process import BYTECODE, process_time
+from bench_process import BARE, BYTECODE, process_time
 
 REPO = Path(__file__).resolve().parents[1]
 SWEEP = REPO / "problems" / "sweeps" / "paper_tilt.yaml"
-BARE = "bare import casadi, numpy"
 #: The solver cache of every timed run (set by :func:`main`: a scratch folder).
 CACHE: dict[str, Path] = {}
 #: The bare import's times, one before every timed sweep.
