@@ -34,11 +34,10 @@ import tempfile
 from pathlib import Path
 
 from _timing import RESULTS, machine, row, write_medians
-from bench_process import BYTECODE, interleaved, process_time
+from bench_process import BARE, BYTECODE, interleaved, process_time
 
 REPO = Path(__file__).resolve().parents[1]
 TILTS = ("flat", "tilt_plus10deg", "tilt_minus10deg")
-BARE = "bare import casadi, numpy"
 
 
 def whole_jump_file(name: str, scratch: Path, checkout: Path, jit: bool = False,
